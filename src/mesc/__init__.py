@@ -1,0 +1,36 @@
+"""mesc: multi-robot pursuit-evasion games steered by a modified extremum seeking controller.
+
+The pursuers' ESC (:mod:`mesc.esc`, eq. 21-31) issues desired velocities that a modified
+backstepping autopilot (:mod:`mesc.autopilot`, eq. 12-20) executes on nonholonomic robots
+(:mod:`mesc.robot`, eq. 1-11).  :func:`simulate` runs batches of games in compiled code.
+"""
+
+from .engine import Result, simulate
+from .errors import MescError, ParameterError, ScenarioError, SimulationDivergedError
+from .esc import formation_equilibrium
+from .metrics import game_metrics
+from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
+from .world import Batch, Evader, Obstacle, Pursuer, Scenario, Schedule
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AutopilotParams",
+    "Batch",
+    "EscParams",
+    "Evader",
+    "MescError",
+    "Obstacle",
+    "ParameterError",
+    "Pursuer",
+    "Result",
+    "RobotParams",
+    "Scenario",
+    "ScenarioError",
+    "Schedule",
+    "SimulationDivergedError",
+    "SimulationParams",
+    "formation_equilibrium",
+    "game_metrics",
+    "simulate",
+]

@@ -1,0 +1,323 @@
+"""The simulation loop (Fig. 4): ESC -> moving-point autopilot -> robot, batch-first.
+
+One compiled kernel advances ``B`` games in parallel (``numba.prange`` over games); each
+game is one loop over sampled time.  At every sample ``t_k = k T``:
+
+1. every evader's velocity command comes from its motion (schedule);
+2. every pursuer's command comes from the (modified) ESC, eq. (29)-(31), evaluated on the
+   snapshot of all positions at ``t_k`` (so the robot order does not matter);
+3. every robot's autopilot computes wheel torques, eq. (12)-(20) and (9);
+4. each robot's plant is integrated over ``[t_k, t_k + T]`` with the torque held (RK4).
+
+Minimum distances (pursuer-pursuer, pursuer-evader, pursuer-obstacle, with their times) are
+tracked online on squared distances; trajectories are recorded only when asked.  A state that
+becomes non-finite, or a speed above ``divergence_speed``, stops that game and is reported
+as a :class:`~mesc.errors.SimulationDivergedError` naming the robot and the time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from .autopilot import autopilot_torque
+from .errors import ParameterError, SimulationDivergedError
+from .esc import esc_command, esc_gradient
+from .integrate import rk4_step
+from .params import (
+    P_A,
+    P_BODY_R,
+    P_DIV_SPEED,
+    P_DT,
+    P_HALF_W,
+    P_INERTIA,
+    P_K1,
+    P_K2,
+    P_K3,
+    P_K4,
+    P_KESC,
+    P_KWAY,
+    P_MASS,
+    P_MODEL_FULL,
+    P_TV_MEASURED,
+    P_VMAX,
+    P_WHEEL_R,
+    P_WMAX,
+)
+from .robot import body_velocity, earth_velocity, to_native
+from .world import Batch, Scenario
+
+#: Online metric columns of ``Result.minima`` / ``Result.minima_t``.
+MIN_PP, MIN_PE, MIN_PO = 0, 1, 2
+
+
+@njit(cache=True, nogil=True)
+def _update_minima(st, n_p, n_r, obs, obs_r, n_o, body, t, mins, mins_t, contact_t):
+    contact_pp = 4.0 * body * body
+    for i in range(n_p):
+        xi = st[i, 0]
+        yi = st[i, 1]
+        for j in range(i + 1, n_p):
+            dx = xi - st[j, 0]
+            dy = yi - st[j, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < mins[MIN_PP]:
+                mins[MIN_PP] = d2
+                mins_t[MIN_PP] = t
+            if d2 < contact_pp and math.isnan(contact_t[MIN_PP]):
+                contact_t[MIN_PP] = t
+        for j in range(n_p, n_r):
+            dx = xi - st[j, 0]
+            dy = yi - st[j, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < mins[MIN_PE]:
+                mins[MIN_PE] = d2
+                mins_t[MIN_PE] = t
+            if d2 < contact_pp and math.isnan(contact_t[MIN_PE]):
+                contact_t[MIN_PE] = t
+        for k in range(n_o):
+            dx = xi - obs[k, 0]
+            dy = yi - obs[k, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < mins[MIN_PO]:
+                mins[MIN_PO] = d2
+                mins_t[MIN_PO] = t
+            reach = obs_r[k] + body
+            if d2 < reach * reach and math.isnan(contact_t[MIN_PO]):
+                contact_t[MIN_PO] = t
+
+
+@njit(cache=True, nogil=True)
+def _run_game(
+    b, state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, p, n_steps,
+    rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
+):  # fmt: skip
+    st = state[b]
+    n_r = st.shape[0]
+    n_e = n_r - n_p
+    n_o = obs_pos.shape[1]
+    cmd = np.zeros((n_r, 2))
+    tau = np.zeros((n_r, 2))
+    obs = np.zeros((n_o, 2))
+    seg = np.zeros(n_e, dtype=np.int64)
+    dt = p[P_DT]
+    full = p[P_MODEL_FULL] > 0.5
+    measured = p[P_TV_MEASURED] > 0.5
+    m, a, inertia, wr, hw = p[P_MASS], p[P_A], p[P_INERTIA], p[P_WHEEL_R], p[P_HALF_W]
+    k1, k2, k3, k4, kway = p[P_K1], p[P_K2], p[P_K3], p[P_K4], p[P_KWAY]
+    kesc, vmax, wmax = p[P_KESC], p[P_VMAX], p[P_WMAX]
+    div2 = p[P_DIV_SPEED] * p[P_DIV_SPEED]
+    body = p[P_BODY_R]
+    for k in range(n_steps + 1):
+        t = k * dt
+        for o in range(n_o):
+            obs[o, 0] = obs_pos[b, o, 0] + obs_vel[b, o, 0] * t
+            obs[o, 1] = obs_pos[b, o, 1] + obs_vel[b, o, 1] * t
+        _update_minima(st, n_p, n_r, obs, obs_r[b], n_o, body, t, mins[b], mins_t[b], contact_t[b])
+        # 1. evader commands from their schedules
+        for e in range(n_e):
+            while seg[e] + 1 < sched_n[b, e] and sched_t[b, e, seg[e] + 1] <= t + 1e-9 * dt:
+                seg[e] += 1
+            vx = sched_v[b, e, seg[e], 0]
+            vy = sched_v[b, e, seg[e], 1]
+            sp2 = vx * vx + vy * vy
+            if sp2 > vmax * vmax:
+                sc = vmax / math.sqrt(sp2)
+                vx *= sc
+                vy *= sc
+            cmd[n_p + e, 0] = vx
+            cmd[n_p + e, 1] = vy
+        # 2. pursuer commands from the ESC, eq. (29)-(31)
+        for i in range(n_p):
+            ti = n_p + target[b, i]
+            if measured:
+                vtx, vty = earth_velocity(st[ti, 2], st[ti, 3], st[ti, 4], a, full)
+            else:
+                vtx = cmd[ti, 0]
+                vty = cmd[ti, 1]
+            gx, gy = esc_gradient(i, st, n_p, st[ti, 0], st[ti, 1], obs, n_o, p)
+            cmd[i, 0], cmd[i, 1] = esc_command(gx, gy, vtx, vty, kesc, vmax)
+        # 3. autopilot torques
+        for r in range(n_r):
+            v, w = body_velocity(st[r, 2], st[r, 3], st[r, 4], st[r, 5], full)
+            tau[r, 0], tau[r, 1] = autopilot_torque(
+                st[r, 0], st[r, 1], st[r, 2], v, w, cmd[r, 0], cmd[r, 1],
+                k1, k2, k3, k4, kway, dt, wmax, m, a, inertia, wr, hw,
+            )  # fmt: skip
+        if rec_every > 0 and k % rec_every == 0:
+            kk = k // rec_every
+            rec_state[b, kk] = st
+            rec_cmd[b, kk] = cmd
+            rec_tau[b, kk] = tau
+        if k == n_steps:
+            break
+        # 4. plant, torque held over the sample
+        for r in range(n_r):
+            s0, s1, s2, s3, s4, s5 = rk4_step(
+                st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5],
+                tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
+            )  # fmt: skip
+            if full:
+                sp2 = s3 * s3 + s4 * s4
+            else:
+                sp2 = s3 * s3
+            # NaN fails every comparison, so test for "not finite" explicitly.
+            ok = sp2 <= div2 and math.isfinite(s0 + s1 + s2 + s4 + s5)
+            if not ok:
+                status[b] = 1
+                fail_robot[b] = r
+                fail_t[b] = (k + 1) * dt
+                return
+            st[r, 0] = s0
+            st[r, 1] = s1
+            st[r, 2] = s2
+            st[r, 3] = s3
+            st[r, 4] = s4
+            st[r, 5] = s5
+
+
+@njit(cache=True, parallel=True)
+def _run_batch(
+    state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params, n_steps,
+    rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
+):  # fmt: skip
+    for b in prange(state.shape[0]):
+        _run_game(
+            b, state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params[b],
+            n_steps, rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status,
+            fail_robot, fail_t,
+        )  # fmt: skip
+
+
+@dataclass
+class Result:
+    """What a run produced.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Recorded sample times (s); empty when nothing was recorded.
+    state : ndarray, shape (B, T, R, 6)
+        Native states at those times (see :mod:`mesc.robot`).
+    command : ndarray, shape (B, T, R, 2)
+        Desired earth-frame velocity given to each autopilot (m/s).
+    torque : ndarray, shape (B, T, R, 2)
+        Wheel torques ``(tau_R, tau_L)`` (N m) applied from each sample on.
+    final_state : ndarray, shape (B, R, 6)
+        State at the end of the run.
+    minima, minima_t : ndarray, shape (B, 3)
+        Online minimum pursuer-pursuer, pursuer-evader, pursuer-obstacle centre distances (m)
+        and the times (s) they occurred (``inf``/``nan`` where no such pair exists).
+    contact_t : ndarray, shape (B, 3)
+        First time (s) a pursuer touched another pursuer, an evader or an obstacle (centre
+        distance below the sum of the radii); ``nan`` if never.
+    status : ndarray, shape (B,)
+        0 for a finished game, 1 for a numerical blow-up.
+    fail_robot, fail_time : ndarray, shape (B,)
+        Robot index and time (s) of a blow-up (-1 / nan otherwise).
+    batch : Batch
+        The games that were run.
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    command: np.ndarray
+    torque: np.ndarray
+    final_state: np.ndarray
+    minima: np.ndarray
+    minima_t: np.ndarray
+    contact_t: np.ndarray
+    status: np.ndarray
+    fail_robot: np.ndarray
+    fail_time: np.ndarray
+    batch: Batch
+
+    @property
+    def model(self) -> str:
+        return self.batch.simulation.model
+
+    def states(self) -> dict[str, np.ndarray]:
+        """Recorded states as named arrays ``(B, T, R)``: x, y, theta, v, omega, vx, vy."""
+        from .robot import from_native
+
+        return from_native(self.state, self.batch.robot.axle_offset, self.model)
+
+    def waypoints(self) -> np.ndarray:
+        """Waypoints of eq. (19)-(20), shape ``(B, T, R, 2)`` (m)."""
+        from .params import P_KWAY as kw
+
+        k = self.batch.params[:, kw][:, None, None, None]
+        return self.state[..., :2] + k * self.batch.simulation.dt * self.command
+
+    def check(self) -> None:
+        """Raise :class:`SimulationDivergedError` for the first game that blew up."""
+        bad = np.flatnonzero(self.status != 0)
+        if bad.size:
+            b = int(bad[0])
+            raise SimulationDivergedError(
+                b, self.batch.names[self.fail_robot[b]], float(self.fail_time[b])
+            )
+
+
+def simulate(
+    games: Scenario | Batch | list[Scenario], *, record_every: int = 1, check: bool = True
+) -> Result:
+    """Run a batch of games in compiled code.
+
+    Parameters
+    ----------
+    games : Scenario, list of Scenario, or Batch
+        The games; one scenario is a batch of one.
+    record_every : int
+        Record the trajectory every this many samples (1: every ``T``); 0 records nothing
+        (metrics are still computed online).
+    check : bool
+        Raise :class:`SimulationDivergedError` if any game blew up (default). With
+        ``False`` the caller inspects ``Result.status`` (as sweeps do).
+    """
+    if isinstance(games, Scenario):
+        batch = Batch.from_scenarios([games])
+    elif isinstance(games, Batch):
+        batch = games
+    else:
+        batch = Batch.from_scenarios(list(games))
+    if (
+        isinstance(record_every, bool)
+        or not isinstance(record_every, (int, np.integer))
+        or record_every < 0
+    ):
+        raise ParameterError(f"`record_every` must be a non-negative integer, got {record_every!r}")
+    sim = batch.simulation
+    n_steps = sim.n_steps
+    bsz, n_r = batch.size, batch.n_robots
+    state = to_native(batch.pose, batch.robot.axle_offset, sim.model)
+    if sim.model == "full":
+        # per-game axle offsets: convert each game with its own a
+        for b in range(bsz):
+            state[b] = to_native(batch.pose[b], float(batch.params[b, P_A]), sim.model)
+    n_rec = n_steps // record_every + 1 if record_every else 0
+    rec_state = np.zeros((bsz, n_rec, n_r, 6))
+    rec_cmd = np.zeros((bsz, n_rec, n_r, 2))
+    rec_tau = np.zeros((bsz, n_rec, n_r, 2))
+    mins = np.full((bsz, 3), np.inf)
+    mins_t = np.full((bsz, 3), np.nan)
+    contact_t = np.full((bsz, 3), np.nan)
+    status = np.zeros(bsz, dtype=np.int64)
+    fail_robot = np.full(bsz, -1, dtype=np.int64)
+    fail_t = np.full(bsz, np.nan)
+    _run_batch(
+        state, batch.n_pursuers, batch.target, batch.sched_t, batch.sched_v, batch.sched_n,
+        batch.obs_pos, batch.obs_vel, batch.obs_radius, batch.params, n_steps, int(record_every),
+        rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
+    )  # fmt: skip
+    t = np.arange(n_rec) * record_every * sim.dt
+    result = Result(
+        t, rec_state, rec_cmd, rec_tau, state, np.sqrt(mins), mins_t, contact_t, status,
+        fail_robot, fail_t, batch,
+    )  # fmt: skip
+    if check:
+        result.check()
+    return result

@@ -1,0 +1,156 @@
+"""Metrics of a game and of experiment A (definitions in docs/interpretation.md).
+
+Distances are centre to centre (m), as in the paper.  Game metrics are computed from the
+recorded trajectory; the engine's online minima (``Result.minima``) give the same values
+and are what sweeps use.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from .params import P_DIJ, P_DIT
+
+
+def distance_series(result, b: int = 0) -> dict[str, np.ndarray]:
+    """Distance time series of game ``b``.
+
+    Returns
+    -------
+    dict
+        ``pairs`` list of (i, j) pursuer pairs; ``pursuer_pursuer`` ``(T, n_pairs)``;
+        ``pursuer_evader`` ``(T, P, E)``; ``pursuer_obstacle`` ``(T, P, K)`` (centre to
+        centre, obstacles at their current positions); ``nearest_obstacle`` ``(T, P)``.
+    """
+    batch = result.batch
+    n_p = batch.n_pursuers
+    pos = result.state[b, :, :, :2]
+    pairs = list(itertools.combinations(range(n_p), 2))
+    pp = (
+        np.stack([np.linalg.norm(pos[:, i] - pos[:, j], axis=-1) for i, j in pairs], axis=1)
+        if pairs
+        else np.zeros((len(result.t), 0))
+    )
+    pe = np.linalg.norm(pos[:, :n_p, None, :] - pos[:, None, n_p:, :], axis=-1)
+    obs = batch.obs_pos[b][None] + result.t[:, None, None] * batch.obs_vel[b][None]
+    po = np.linalg.norm(pos[:, :n_p, None, :] - obs[:, None, :, :], axis=-1)
+    nearest = po.min(axis=2) if po.shape[2] else np.full(pe.shape[:2], np.inf)
+    return {
+        "pairs": pairs,
+        "pursuer_pursuer": pp,
+        "pursuer_evader": pe,
+        "pursuer_obstacle": po,
+        "nearest_obstacle": nearest,
+    }
+
+
+def _opt(x: float) -> float | None:
+    return None if not math.isfinite(x) else float(x)
+
+
+def game_metrics(result, b: int = 0) -> dict:
+    """Summary metrics of game ``b`` (the keys of ``metrics.json``).
+
+    Minimum distances and their times are the engine's online minima (every sample ``T``,
+    whatever was recorded); final distances come from the final state.  Collision flags
+    compare centre distances with the sum of the radii (robot ``body_radius``, obstacle
+    ``radius``), checked online at every sample.  The formation errors are the RMS
+    deviations of the final pursuer-pursuer distances from ``delta_ij`` and of the final
+    pursuer-target distances from ``delta_it``.
+    """
+    batch = result.batch
+    p = batch.params[b]
+    n_p = batch.n_pursuers
+    pos = result.final_state[b, :, :2]
+    out: dict = {}
+    for key, col in (("pursuer_pursuer", 0), ("pursuer_evader", 1), ("pursuer_obstacle", 2)):
+        out[f"min_{key}_m"] = _opt(result.minima[b, col])
+        out[f"min_{key}_t_s"] = (
+            _opt(result.minima_t[b, col]) if out[f"min_{key}_m"] is not None else None
+        )
+    pairs = list(itertools.combinations(range(n_p), 2))
+    pp_final = np.array([np.linalg.norm(pos[i] - pos[j]) for i, j in pairs])
+    pe_final = np.array(
+        [np.linalg.norm(pos[i] - pos[n_p + batch.target[b, i]]) for i in range(n_p)]
+    )
+    out["final_pursuer_pursuer_m"] = pp_final.tolist()
+    out["final_pursuer_evader_m"] = pe_final.tolist()
+    out["duration_s"] = float(batch.simulation.n_steps * batch.simulation.dt)
+    for key, col in (("pursuer_pursuer", 0), ("pursuer_evader", 1), ("pursuer_obstacle", 2)):
+        out[f"collision_{key}"] = bool(np.isfinite(result.contact_t[b, col]))
+    out["collision"] = bool(np.any(np.isfinite(result.contact_t[b])))
+    out["formation_error_pursuer_pursuer_m"] = (
+        float(np.sqrt(np.mean((pp_final - p[P_DIJ]) ** 2))) if pp_final.size else None
+    )
+    out["formation_error_pursuer_evader_m"] = (
+        float(np.sqrt(np.mean((pe_final - p[P_DIT]) ** 2))) if pe_final.size else None
+    )
+    return out
+
+
+# ---------------------------------------------------------------- experiment A
+
+
+def step_response_metrics(
+    t: np.ndarray,
+    response: np.ndarray,
+    command: np.ndarray,
+    seg_starts: np.ndarray,
+    band: float = 0.05,
+) -> dict:
+    """Settling time and steady-state mean-square error of a piecewise-constant command.
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Sample times (s).
+    response, command : ndarray, shape (T,)
+        Measured velocity and commanded velocity on one axis (m/s).
+    seg_starts : ndarray, shape (S,)
+        Start times (s) of the command segments (the first is 0).
+    band : float
+        Settling band as a fraction of the response's own step ``|y_final - y_start|``.
+
+    Returns
+    -------
+    dict
+        ``settling_times_s`` per segment whose command on this axis changes (NaN-free),
+        their mean ``settling_time_s``, ``mse`` (mean over those segments and the
+        unchanged ones of the per-segment steady-state MSE), ``segments`` used.
+
+    Notes
+    -----
+    In a segment where the command steps, ``y_final`` is the response at the segment's
+    last sample; the settling time is the first time after which ``|y - y_final|`` stays
+    within ``band |y_final - y(t0)|``; the steady state is the samples from the settling
+    time to the end of the segment.  A segment whose command does not change on this axis
+    is steady state as a whole.  The MSE compares response and command.
+    """
+    edges = list(seg_starts) + [t[-1] + (t[1] - t[0])]
+    settle, mses = [], []
+    prev_cmd = 0.0
+    for s in range(len(seg_starts)):
+        mask = (t >= edges[s] - 1e-9) & (t < edges[s + 1] - 1e-9)
+        tt, y, c = t[mask] - edges[s], response[mask], command[mask]
+        if len(tt) < 2:
+            continue
+        cmd_value = float(c[0])
+        steps = not math.isclose(cmd_value, prev_cmd, abs_tol=1e-12)
+        prev_cmd = cmd_value
+        if steps:
+            y_final = y[-1]
+            tol = band * abs(y_final - y[0])
+            outside = np.flatnonzero(np.abs(y - y_final) > tol)
+            k = 0 if outside.size == 0 else outside[-1] + 1
+            settle.append(float(tt[min(k, len(tt) - 1)]))
+            mses.append(float(np.mean((y[k:] - c[k:]) ** 2)))
+        else:
+            mses.append(float(np.mean((y - c) ** 2)))
+    return {
+        "settling_times_s": settle,
+        "settling_time_s": float(np.mean(settle)) if settle else math.nan,
+        "mse": float(np.mean(mses)),
+    }
