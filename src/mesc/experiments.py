@@ -62,6 +62,10 @@ PAPER: dict = {
         "min_pursuer_obstacle_m": 3.481, "min_pursuer_obstacle_t_s": 42.4,
         "final_pursuer_pursuer_m": 5.0, "final_pursuer_evader_m": 3.0,
     },
+    "abstract": {
+        "min_pursuer_pursuer_m": 2.071, "min_pursuer_evader_m": 1.954,
+        "min_pursuer_obstacle_m": 2.425,
+    },
 }  # fmt: skip
 
 
