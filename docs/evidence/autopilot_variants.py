@@ -53,7 +53,7 @@ def run(variant: str, dt: float = 0.005, duration: float = 200.0):
         u2 = vcd2 + ap.k4 * (vc2 - w)
         out[k] = (t, math.cos(th) * v, math.sin(th) * v, vx, vy)
 
-        def f(s):
+        def f(s, u1=u1, u2=u2):
             return np.array([math.cos(s[2]) * s[3], math.sin(s[2]) * s[3], s[4], u1, u2])
 
         s = np.array([x, y, th, v, w])

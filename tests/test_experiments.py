@@ -1,0 +1,114 @@
+"""The paper's experiments reproduce its figures within the issue's tolerances."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mesc.engine import simulate
+from mesc.experiments import PAPER, ExperimentSettings, run_a, run_b, run_c, scenario_a
+
+
+@pytest.fixture(scope="module")
+def exp_a():
+    return run_a()
+
+
+@pytest.fixture(scope="module")
+def exp_b():
+    return run_b()[0]
+
+
+@pytest.fixture(scope="module", params=[1, 2], ids=["C1", "C2"])
+def exp_c(request):
+    return request.param, run_c(request.param)[0]
+
+
+def test_a_settling_time_within_25_percent_of_paper(exp_a):
+    m, _ = exp_a
+    for axis in ("x", "y"):
+        paper = PAPER["A"][f"settling_time_{axis}_s"]
+        assert abs(m[f"settling_time_{axis}_s"] - paper) <= 0.25 * paper
+
+
+def test_a_mse_within_factor_5_of_paper(exp_a):
+    m, _ = exp_a
+    for axis in ("x", "y"):
+        ratio = m[f"mse_{axis}"] / PAPER["A"][f"mse_{axis}"]
+        assert 1 / 5 <= ratio <= 5
+
+
+def test_a_robot_cruises_at_k1_kway_T_of_the_command(exp_a):
+    # Section II.B interpretation: speed = k1 k_way T |v_cmd| = 0.985 |v_cmd| in steady state.
+    _, res = exp_a
+    st = res.states()
+    k = int(round(19.9 / 0.005))
+    assert st["vx"][0, k, 0] == pytest.approx(0.985 * 1.8, abs=1e-3)
+    assert abs(st["vy"][0, k, 0]) < 1e-3
+
+
+def test_a_full_and_reduced_models_agree_over_200_s(exp_a):
+    _, full = exp_a
+    reduced = simulate(scenario_a(ExperimentSettings(model="reduced")))
+    gap = np.linalg.norm(full.state[0, :, 0, :2] - reduced.state[0, :, 0, :2], axis=1)
+    assert gap.max() < 1e-3
+
+
+def test_a_k_way_238_contradicts_the_reported_errors():
+    from mesc import AutopilotParams
+
+    m, _ = run_a(ExperimentSettings(autopilot=AutopilotParams(k_way=238.0)))
+    assert m["mse_x"] > 5 * PAPER["A"]["mse_x"]
+
+
+def test_b_modified_settles_to_analytic_equilibrium_within_2_percent(exp_b):
+    mod = exp_b["modified"]
+    side, radius = mod["analytic_pursuer_pursuer_m"], mod["analytic_pursuer_evader_m"]
+    assert side == pytest.approx(np.sqrt(3) * radius, rel=1e-12)
+    for d in mod["final_pursuer_pursuer_m"]:
+        assert abs(d - side) <= 0.02 * side
+    for d in mod["final_pursuer_evader_m"]:
+        assert abs(d - radius) <= 0.02 * radius
+
+
+def test_b_paper_equilibrium_is_near_the_analytic_one(exp_b):
+    mod = exp_b["modified"]
+    paper = PAPER["B"]["modified"]
+    assert mod["analytic_pursuer_pursuer_m"] == pytest.approx(
+        paper["final_pursuer_pursuer_m"], rel=0.01
+    )
+    assert mod["analytic_pursuer_evader_m"] == pytest.approx(
+        paper["final_pursuer_evader_m"], rel=0.01
+    )
+
+
+def test_b_standard_esc_pulls_far_pursuers_together_early(exp_b):
+    # Fig. 8 vs 9: every pursuer pair interacts in the standard ESC, so pursuers that start
+    # 20+ m apart draw close long before they reach the evader; the gate prevents that.
+    assert exp_b["standard"]["min_pursuer_pursuer_t_s"] < 30.0
+    assert exp_b["modified"]["min_pursuer_pursuer_m"] > exp_b["standard"]["min_pursuer_pursuer_m"]
+
+
+def test_c_final_formation(exp_c):
+    _, m = exp_c
+    assert len(m["final_pursuer_pursuer_m"]) == 3
+    for d in m["final_pursuer_pursuer_m"]:
+        assert d == pytest.approx(5.0, abs=0.2)
+    assert np.mean(m["final_pursuer_evader_m"]) == pytest.approx(3.0, abs=0.5)
+
+
+def test_c_no_collision_and_minima_well_above_sizes(exp_c):
+    _, m = exp_c
+    s = ExperimentSettings()
+    contact = 2 * s.robot.body_radius
+    assert not m["collision"]
+    assert m["min_pursuer_pursuer_m"] > 2 * contact
+    assert m["min_pursuer_evader_m"] > 2 * contact
+    assert m["min_pursuer_obstacle_m"] > 2 * (s.robot.body_radius + 1.0)
+
+
+def test_c_covers_the_paper_event_times(exp_c):
+    n, m = exp_c
+    events = [v for k, v in PAPER[f"C{n}"].items() if k.endswith("_t_s")]
+    assert m["duration_s"] >= max(events)
+    assert m["duration_s"] >= 100.0
