@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import pytest
 from hypothesis import HealthCheck, settings
 
 from mesc.experiments import scenario_c
 from mesc.params import RobotParams, SimulationParams
+from mesc.world import Scenario
 
 # Few examples and no deadline: the kernels are numba-compiled (the first call compiles).
 settings.register_profile(
@@ -35,8 +38,22 @@ def c1_short():
     """Factory: scenario C1 (Tables V, VI) cut to ``duration`` seconds on ``model``."""
 
     def make(duration: float = 5.0, model: str = "full"):
-        return scenario_c(1).replace(
-            simulation=SimulationParams(duration=duration, model=model)
-        )
+        return scenario_c(1).replace(simulation=SimulationParams(duration=duration, model=model))
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def robots_only():
+    """Factory: a scenario of evader robots only (no ESC), as experiment A is built.
+
+    Scenarios without pursuers are declared ``kind="autopilot"`` where the API has the field.
+    """
+    has_kind = "kind" in {f.name for f in fields(Scenario)}
+
+    def make(**kw):
+        if has_kind:
+            kw.setdefault("kind", "autopilot")
+        return Scenario(pursuers=(), **kw)
 
     return make

@@ -10,7 +10,10 @@ from .errors import MescError, ParameterError, ScenarioError, SimulationDiverged
 from .esc import formation_equilibrium
 from .metrics import game_metrics
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
-from .world import Batch, Evader, Obstacle, Pursuer, Scenario, Schedule
+from .runner import run_scenario, run_to_folder
+from .scenario_file import dump_scenario, dumps, load_scenario, loads, shipped, shipped_names
+from .trajectory import load_trajectory
+from .world import Batch, Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule
 
 __version__ = "0.1.0"
 
@@ -23,6 +26,7 @@ __all__ = [
     "Obstacle",
     "ParameterError",
     "Pursuer",
+    "RandomSpec",
     "Result",
     "RobotParams",
     "Scenario",
@@ -30,7 +34,16 @@ __all__ = [
     "Schedule",
     "SimulationDivergedError",
     "SimulationParams",
+    "dump_scenario",
+    "dumps",
     "formation_equilibrium",
     "game_metrics",
+    "load_scenario",
+    "load_trajectory",
+    "loads",
+    "run_scenario",
+    "run_to_folder",
+    "shipped",
+    "shipped_names",
     "simulate",
 ]

@@ -39,7 +39,50 @@ def _build() -> argparse.ArgumentParser:
     )
     rep.add_argument("--out", required=True, help="output folder (replaced as a whole at the end)")
     rep.add_argument("--quiet", action="store_true", help="no progress messages")
+    run = sub.add_parser("run", help="run one scenario file and write metrics, trajectory, figures")
+    run.add_argument(
+        "scenario", help="scenario TOML file (or a shipped name: A, B_modified, C1, ...)"
+    )
+    run.add_argument("--out", required=True, help="output folder (replaced as a whole at the end)")
+    run.add_argument(
+        "--seed", type=_seed, default=None, help="seed of the random draws (default: the file's)"
+    )
+    run.add_argument("--animate", action="store_true", help="also write animation.gif")
+    run.add_argument("--quiet", action="store_true", help="no progress messages")
+    val = sub.add_parser("validate", help="check a scenario file without running it")
+    val.add_argument("scenario", help="scenario TOML file")
     return parser
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
+    return value
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .report import _stderr
+    from .runner import run_to_folder
+
+    say = None if args.quiet else _stderr
+    run_to_folder(args.scenario, args.out, seed=args.seed, animate=args.animate, progress=say)
+    if say:
+        say(f"wrote {args.out}/metrics.json, trajectory.nc and figures")
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from .runner import describe
+    from .scenario_file import load_scenario
+
+    sc = load_scenario(args.scenario)
+    sc.realize()  # the draws must succeed too
+    print(f"ok: {describe(sc)}")
+    return 0
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -59,6 +102,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "reproduce":
             return _reproduce(args)
+        if args.command == "run":
+            return _run(args)
+        if args.command == "validate":
+            return _validate(args)
     except MescError as exc:
         print(f"mesc: error: {exc}", file=sys.stderr)
         return 2

@@ -26,12 +26,13 @@ from numba import njit, prange
 from .autopilot import autopilot_torque
 from .errors import ParameterError, SimulationDivergedError
 from .esc import esc_command, esc_gradient
-from .integrate import rk4_step
+from .integrate import euler_step, rk4_step
 from .params import (
     P_A,
     P_BODY_R,
     P_DIV_SPEED,
     P_DT,
+    P_EULER,
     P_HALF_W,
     P_INERTIA,
     P_K1,
@@ -105,6 +106,7 @@ def _run_game(
     seg = np.zeros(n_e, dtype=np.int64)
     dt = p[P_DT]
     full = p[P_MODEL_FULL] > 0.5
+    euler = p[P_EULER] > 0.5
     measured = p[P_TV_MEASURED] > 0.5
     m, a, inertia, wr, hw = p[P_MASS], p[P_A], p[P_INERTIA], p[P_WHEEL_R], p[P_HALF_W]
     k1, k2, k3, k4, kway = p[P_K1], p[P_K2], p[P_K3], p[P_K4], p[P_KWAY]
@@ -156,10 +158,16 @@ def _run_game(
             break
         # 4. plant, torque held over the sample
         for r in range(n_r):
-            s0, s1, s2, s3, s4, s5 = rk4_step(
-                st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5],
-                tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
-            )  # fmt: skip
+            if euler:
+                s0, s1, s2, s3, s4, s5 = euler_step(
+                    st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5],
+                    tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
+                )  # fmt: skip
+            else:
+                s0, s1, s2, s3, s4, s5 = rk4_step(
+                    st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5],
+                    tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
+                )  # fmt: skip
             if full:
                 sp2 = s3 * s3 + s4 * s4
             else:
@@ -252,6 +260,63 @@ class Result:
         k = self.batch.params[:, kw][:, None, None, None]
         return self.state[..., :2] + k * self.batch.simulation.dt * self.command
 
+    def scenario(self, b: int = 0) -> Scenario | None:
+        """The scenario game ``b`` was built from (``None`` for a hand-packed batch)."""
+        return None if self.batch.scenarios is None else self.batch.scenarios[b]
+
+    def metrics(self, b: int = 0) -> dict:
+        """Metrics of game ``b``: game metrics, or tracking metrics for an autopilot test."""
+        sc = self.scenario(b)
+        if sc is not None and sc.kind == "autopilot":
+            from .experiments import metrics_a
+
+            return metrics_a(self, b)
+        from .metrics import game_metrics
+
+        return game_metrics(self, b)
+
+    def to_dataset(self, b: int = 0):
+        """Game ``b``'s trajectory as a labelled :class:`xarray.Dataset` (units in attrs)."""
+        from .trajectory import to_dataset
+
+        return to_dataset(self, b, self.scenario(b), self.metrics(b))
+
+    def to_pandas(self, b: int = 0):
+        """Game ``b``'s robot trajectories as a long :class:`pandas.DataFrame` (time, robot)."""
+        ds = self.to_dataset(b)
+        names = [k for k, v in ds.data_vars.items() if v.dims == ("time", "robot")]
+        return ds[names].to_dataframe()
+
+    def plot(self, b: int = 0) -> dict:
+        """Figures of game ``b`` (matplotlib figures keyed by name; nothing is shown)."""
+        from . import plotting as pl
+
+        sc = self.scenario(b)
+        if sc is not None and sc.kind == "autopilot":
+            return {
+                "path_vs_waypoint": pl.plot_path_vs_waypoint(self, b=b),
+                "velocity_x": pl.plot_velocity_tracking(self, "x", b=b),
+                "velocity_y": pl.plot_velocity_tracking(self, "y", b=b),
+            }
+        figs = {
+            "trajectories": pl.plot_trajectories(
+                self, b, title=f"{sc.name if sc else 'game'}: trajectories"
+            )
+        }
+        if self.batch.n_pursuers > 1:
+            figs["pursuer_pursuer"] = pl.plot_distances(self, "pursuer_pursuer", b)
+        if self.batch.n_pursuers:
+            figs["pursuer_evader"] = pl.plot_distances(self, "pursuer_evader", b)
+        if self.batch.obs_pos.shape[1] and self.batch.n_pursuers:
+            figs["nearest_obstacle"] = pl.plot_distances(self, "nearest_obstacle", b)
+        return figs
+
+    def animate(self, path: str | None = None, b: int = 0, **options):
+        """Animate game ``b`` (a GIF at ``path`` if given); see :func:`mesc.plotting.animate_game`."""
+        from .plotting import animate_game
+
+        return animate_game(self, path, b, **options)
+
     def check(self) -> None:
         """Raise :class:`SimulationDivergedError` for the first game that blew up."""
         bad = np.flatnonzero(self.status != 0)
@@ -263,7 +328,7 @@ class Result:
 
 
 def simulate(
-    games: Scenario | Batch | list[Scenario], *, record_every: int = 1, check: bool = True
+    games: Scenario | Batch | list[Scenario], *, record_every: int | None = None, check: bool = True
 ) -> Result:
     """Run a batch of games in compiled code.
 
@@ -271,9 +336,9 @@ def simulate(
     ----------
     games : Scenario, list of Scenario, or Batch
         The games; one scenario is a batch of one.
-    record_every : int
+    record_every : int, optional
         Record the trajectory every this many samples (1: every ``T``); 0 records nothing
-        (metrics are still computed online).
+        (metrics are still computed online). Default: ``simulation.record_every``.
     check : bool
         Raise :class:`SimulationDivergedError` if any game blew up (default). With
         ``False`` the caller inspects ``Result.status`` (as sweeps do).
@@ -284,6 +349,8 @@ def simulate(
         batch = games
     else:
         batch = Batch.from_scenarios(list(games))
+    if record_every is None:
+        record_every = batch.simulation.record_every
     if (
         isinstance(record_every, bool)
         or not isinstance(record_every, (int, np.integer))

@@ -82,6 +82,13 @@ def game_metrics(result, b: int = 0) -> dict:
     for key, col in (("pursuer_pursuer", 0), ("pursuer_evader", 1), ("pursuer_obstacle", 2)):
         out[f"collision_{key}"] = bool(np.isfinite(result.contact_t[b, col]))
     out["collision"] = bool(np.any(np.isfinite(result.contact_t[b])))
+    if n_p:
+        from .esc import formation_equilibrium
+        from .params import unpack_esc
+
+        side, radius = formation_equilibrium(n_p, unpack_esc(p))
+        out["analytic_pursuer_pursuer_m"] = _opt(side)
+        out["analytic_pursuer_evader_m"] = _opt(radius)
     out["formation_error_pursuer_pursuer_m"] = (
         float(np.sqrt(np.mean((pp_final - p[P_DIJ]) ** 2))) if pp_final.size else None
     )

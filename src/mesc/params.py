@@ -23,10 +23,11 @@ from . import _validate as v
 P_MASS, P_A, P_INERTIA, P_WHEEL_R, P_HALF_W, P_BODY_R, P_VMAX = range(7)
 P_K1, P_K2, P_K3, P_K4, P_KWAY = range(7, 12)
 P_ESC_MOD, P_KAT, P_KAA, P_KAO, P_DIT, P_DIJ, P_DIK, P_KESC, P_DRANGE, P_ROBS = range(12, 22)
-P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX = range(22, 27)
-N_PARAMS = 27
+P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX, P_EULER = range(22, 28)
+N_PARAMS = 28
 
 MODELS = ("full", "reduced")
+INTEGRATORS = ("rk4", "euler")
 ESC_KINDS = ("standard", "modified")
 TARGET_VELOCITY = ("command", "measured")
 
@@ -196,15 +197,22 @@ class SimulationParams(_Params):
         Simulated time (s).
     model : str
         Plant: ``"full"`` (constrained model, eq. 1-2) or ``"reduced"`` (eq. 3-5).
+    integrator : str
+        ``"rk4"`` (default) or ``"euler"`` (explicit Euler, for comparisons only).
     divergence_speed : float
         A robot whose speed exceeds this (m/s), or whose state is non-finite, is a numerical
         blow-up (:class:`~mesc.errors.SimulationDivergedError`).
+    record_every : int
+        Record the trajectory every this many samples (0: record nothing; metrics are
+        computed online either way).
     """
 
     dt: float = 0.005
     duration: float = 200.0
     model: str = "full"
+    integrator: str = "rk4"
     divergence_speed: float = 100.0
+    record_every: int = 1
 
     def __post_init__(self) -> None:
         from .errors import ParameterError
@@ -217,7 +225,16 @@ class SimulationParams(_Params):
                 f"({self.duration!r} s), got {self.dt!r}"
             )
         v.one_of("simulation.model", self.model, MODELS)
+        v.one_of("simulation.integrator", self.integrator, INTEGRATORS)
         v.positive("simulation.divergence_speed", self.divergence_speed)
+        if (
+            isinstance(self.record_every, bool)
+            or not isinstance(self.record_every, int)
+            or self.record_every < 0
+        ):
+            raise ParameterError(
+                f"`simulation.record_every` must be a non-negative integer, got {self.record_every!r}"
+            )
 
     @property
     def n_steps(self) -> int:
@@ -258,4 +275,23 @@ def pack(
     p[P_DIV_SPEED] = sim.divergence_speed
     p[P_MODEL_FULL] = 1.0 if sim.model == "full" else 0.0
     p[P_TV_MEASURED] = 1.0 if esc.target_velocity == "measured" else 0.0
+    p[P_EULER] = 1.0 if sim.integrator == "euler" else 0.0
     return p
+
+
+def unpack_esc(p: np.ndarray) -> EscParams:
+    """The :class:`EscParams` of a packed parameter vector (inverse of :func:`pack`)."""
+    modified = p[P_ESC_MOD] > 0.5
+    return EscParams(
+        kind="modified" if modified else "standard",
+        k_at=float(p[P_KAT]),
+        k_aa=float(p[P_KAA]),
+        k_ao=float(p[P_KAO]),
+        delta_it=float(p[P_DIT]),
+        delta_ij=float(p[P_DIJ]),
+        delta_ik=float(p[P_DIK]),
+        k=float(p[P_KESC]),
+        d_range=float(math.sqrt(p[P_DRANGE])) if modified else 7.2,
+        r_obs=float(math.sqrt(p[P_ROBS])),
+        target_velocity="measured" if p[P_TV_MEASURED] > 0.5 else "command",
+    )

@@ -168,3 +168,118 @@ def plot_distances(
     ax.set_title(title or which.replace("_", "-") + " distance")
     fig.tight_layout()
     return fig
+
+
+def animate_game(
+    result: Result,
+    path: str | None = None,
+    b: int = 0,
+    *,
+    fps: int = 15,
+    seconds_per_frame: float = 1.0,
+    trail_s: float = 20.0,
+    view: str = "follow",
+    half_width: float = 22.0,
+    dpi: int = 70,
+):
+    """Animate game ``b``: robots with heading, trails, obstacles and sensing radii.
+
+    Parameters
+    ----------
+    path : str, optional
+        Write a GIF there (matplotlib's Pillow writer, no external binary).
+    seconds_per_frame : float
+        Simulated seconds between frames.
+    trail_s : float
+        Length of the trails (s).
+    view : {"follow", "fixed"}
+        ``"follow"`` keeps a ``2 half_width`` square window centred on evader 0 (the
+        encirclement is visible); ``"fixed"`` shows the whole game.
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+    """
+    plt = _plt()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    from .errors import ParameterError
+
+    if view not in ("follow", "fixed"):
+        raise ParameterError(f"`view` must be 'follow' or 'fixed', got {view!r}")
+    if result.t.size < 2:
+        raise ParameterError("the result has no recorded trajectory to animate (record_every = 0)")
+    batch = result.batch
+    n_p = batch.n_pursuers
+    p = batch.params[b]
+    from .params import P_BODY_R, P_DRANGE
+
+    body = p[P_BODY_R]
+    d_range = float(np.sqrt(p[P_DRANGE])) if np.isfinite(p[P_DRANGE]) else None
+    r_obs = float(np.sqrt(p[P_ROBS]))
+    pos = result.state[b, :, :, :2]
+    th = result.state[b, :, :, 2]
+    dt_rec = float(result.t[1] - result.t[0])
+    step = max(1, int(round(seconds_per_frame / dt_rec)))
+    frames = list(range(0, len(result.t), step))
+    trail = max(1, int(round(trail_s / dt_rec)))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    obs_patches = []
+    for k in range(batch.obs_pos.shape[1]):
+        disc = plt.Circle(batch.obs_pos[b, k], batch.obs_radius[b, k], color="0.35")
+        rng = plt.Circle(batch.obs_pos[b, k], r_obs, fill=False, ls=":", lw=0.6, color="0.5")
+        ax.add_patch(disc)
+        ax.add_patch(rng)
+        obs_patches.append((k, disc, rng))
+    trails, bodies, arrows, ranges = [], [], [], []
+    scale = max(1.0, half_width / 12.0)
+    for r in range(batch.n_robots):
+        col = "black" if r >= n_p else colors[r % len(colors)]
+        (tr,) = ax.plot([], [], color=col, lw=1, alpha=0.7)
+        trails.append(tr)
+        circ = plt.Circle(pos[0, r], body * scale, color=col, zorder=3)
+        ax.add_patch(circ)
+        bodies.append(circ)
+        (ar,) = ax.plot([], [], color=col, lw=2, zorder=4)
+        arrows.append(ar)
+        if r < n_p and d_range is not None:
+            sens = plt.Circle(pos[0, r], d_range, fill=False, ls="--", lw=0.5, color=col, alpha=0.6)
+            ax.add_patch(sens)
+            ranges.append((r, sens))
+    title = ax.set_title("")
+    if view == "fixed":
+        lo = np.nanmin(pos.reshape(-1, 2), axis=0) - 10
+        hi = np.nanmax(pos.reshape(-1, 2), axis=0) + 10
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+
+    def update(k: int):
+        t = result.t[k]
+        for kk, disc, rng in obs_patches:
+            c = batch.obs_pos[b, kk] + batch.obs_vel[b, kk] * t
+            disc.center = c
+            rng.center = c
+        for r in range(batch.n_robots):
+            s = slice(max(0, k - trail), k + 1)
+            trails[r].set_data(pos[s, r, 0], pos[s, r, 1])
+            bodies[r].center = pos[k, r]
+            head = pos[k, r] + 3 * body * scale * np.array([np.cos(th[k, r]), np.sin(th[k, r])])
+            arrows[r].set_data([pos[k, r, 0], head[0]], [pos[k, r, 1], head[1]])
+        for r, sens in ranges:
+            sens.center = pos[k, r]
+        if view == "follow":
+            c = pos[k, n_p] if batch.n_robots > n_p else pos[k].mean(axis=0)
+            ax.set_xlim(c[0] - half_width, c[0] + half_width)
+            ax.set_ylim(c[1] - half_width, c[1] + half_width)
+        title.set_text(f"t = {t:6.1f} s")
+        return [*trails, *bodies, *arrows, title]
+
+    anim = FuncAnimation(fig, update, frames=frames, blit=False, interval=1000 / fps)
+    if path is not None:
+        anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    return anim

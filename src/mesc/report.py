@@ -8,18 +8,18 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from ._output import atomic_folder
 from .errors import ParameterError
-from .experiments import PAPER, ExperimentSettings, run_a, run_b, run_c
+from .experiments import PAPER, ExperimentSettings, run_a, run_b, run_c, scenario_c
 from .params import MODELS
+from .scenario_file import shipped_path
 
 EXPERIMENTS = ("A", "B", "C1", "C2")
 
@@ -66,18 +66,17 @@ def run_experiments(
         say(f"[{n}/{len(experiments)}] experiment {name} ...")
         if name == "A":
             m, res = run_a(settings)
+            # A once more with the robot of the ESC experiments (turn-rate bound on).
+            esc_robot = settings.robot or scenario_c(1, settings).robot
             limited = ExperimentSettings(
-                model=settings.model,
-                robot=settings.robot,
-                autopilot=settings.autopilot,
-                robot_a=settings.robot,
+                model=settings.model, autopilot=settings.autopilot, robot_a=esc_robot
             )
             m_lim, _ = run_a(limited)
             metrics["A"] = m
             metrics["A_turn_rate_limited"] = {
                 k: m_lim[k] for k in ("settling_time_x_s", "settling_time_y_s", "mse_x", "mse_y")
             }
-            metrics["A_turn_rate_limited"]["turn_rate_limit_rad_s"] = settings.robot.turn_rate_limit
+            metrics["A_turn_rate_limited"]["turn_rate_limit_rad_s"] = esc_robot.turn_rate_limit
             if figures_dir is not None:
                 figs["A"] = [
                     _save(pl.plot_path_vs_waypoint(res), figures_dir, "fig05_path_vs_waypoint.png"),
@@ -150,6 +149,7 @@ def _row(label: str, paper, ours) -> str:
 def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: ExperimentSettings) -> str:
     """The side-by-side report: every number of Section III, paper vs ours."""
     paper = metrics["paper"]
+    esc_robot = settings.robot or scenario_c(1, settings).robot
     lines = [
         "# mesc reproduction report",
         "",
@@ -157,9 +157,10 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
         "Pursuit-Evasion Game*.  Every number of Section III beside ours; the choices behind "
         "ours are in `docs/interpretation.md`.",
         "",
-        f"Plant model: **{settings.model}**; sampling time T = 0.005 s, RK4; robot speed limit "
-        f"{settings.robot.speed_limit:g} m/s, turn-rate limit {settings.robot.turn_rate_limit:g} rad/s "
-        "(not in the paper, see the interpretation notes).",
+        f"Plant model: **{metrics['settings']['model']}**; sampling time T = 0.005 s, RK4; "
+        f"robot speed limit {esc_robot.speed_limit:g} m/s, turn-rate limit "
+        f"{esc_robot.turn_rate_limit:g} rad/s in B and C (not in the paper, see the "
+        "interpretation notes); the scenario files are `mesc/scenarios/*.toml`.",
         "",
     ]
     if "A" in metrics:
@@ -231,7 +232,7 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
             _row("final pursuer-pursuer distance (m), mean", pc["final_pursuer_pursuer_m"], float(np.mean(c["final_pursuer_pursuer_m"]))),
             _row("final pursuer-evader distance (m), each pursuer (paper: ≈ 3)", pc["final_pursuer_evader_m"], c["final_pursuer_evader_m"]),
             _row("final pursuer-evader distance (m), mean", pc["final_pursuer_evader_m"], float(np.mean(c["final_pursuer_evader_m"]))),
-            f"| collision (robot radius {settings.robot.body_radius:g} m, obstacle radius 1 m) | no | {'yes' if c['collision'] else 'no'} | – |",
+            f"| collision (robot radius {esc_robot.body_radius:g} m, obstacle radius 1 m) | no | {'yes' if c['collision'] else 'no'} | – |",
             f"| duration (s) | not given | {_fmt(c['duration_s'])} | – |",
             "",
         ]  # fmt: skip
@@ -272,40 +273,22 @@ def reproduce(
             raise ParameterError(
                 f"`experiment` must be one of {', '.join(EXPERIMENTS)} or 'all', got {name!r}"
             )
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"`--out` must be a folder, got the file {str(out)!r}")
-    out.parent.mkdir(parents=True, exist_ok=True)
     settings = ExperimentSettings(model=model)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
+    with atomic_folder(out) as tmp:
         metrics, figs = run_experiments(list(experiments), settings, tmp, progress)
         metrics["paper"] = {k: v for k, v in PAPER.items() if k in metrics or k == "abstract"}
         metrics["settings"] = {
             "model": model,
-            "dt_s": 0.005,
-            "robot": settings.robot.to_dict(),
-            "autopilot": settings.autopilot.to_dict(),
-            "duration_s": {
-                "A": settings.duration_a,
-                "B": settings.duration_b,
-                "C": settings.duration_c,
+            "scenario_files": {
+                name: str(shipped_path(f))
+                for name, f in (("A", "A"), ("B", "B_modified"), ("C1", "C1"), ("C2", "C2"))
+                if name in experiments
             },
         }
         (tmp / "metrics.json").write_text(
             json.dumps(_jsonable(metrics), indent=2, allow_nan=False) + "\n"
         )
         (tmp / "report.md").write_text(report_markdown(metrics, figs, settings) + "\n")
-        old = None
-        if out.exists():
-            old = out.with_name(f".{out.name}.old-{tmp.name.rsplit('-', 1)[-1]}")
-            out.rename(old)
-        tmp.rename(out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return metrics
 
 

@@ -135,9 +135,106 @@ class Obstacle:
         object.__setattr__(self, "radius", r)
 
 
+def _box(name: str, value) -> tuple[tuple[float, float], tuple[float, float]]:
+    arr = np.asarray(value, dtype=float) if value is not None else None
+    if (
+        arr is None
+        or arr.shape != (2, 2)
+        or not np.all(np.isfinite(arr))
+        or np.any(arr[:, 1] <= arr[:, 0])
+    ):
+        raise ScenarioError(
+            f"`{name}` must be [[x_min, x_max], [y_min, y_max]] with finite bounds, min < max, "
+            f"got {value!r}"
+        )
+    return (float(arr[0, 0]), float(arr[0, 1])), (float(arr[1, 0]), float(arr[1, 1]))
+
+
+@dataclass(frozen=True)
+class RandomSpec:
+    """What to draw instead of fixing it, the paper's way (Section III.C).
+
+    Positions are drawn uniformly in axis-aligned boxes, by rejection, so that every drawn
+    object keeps ``min_separation`` (m) of clearance (surface to surface) from every robot and
+    obstacle placed before it.
+
+    Attributes
+    ----------
+    pursuers : tuple of int
+        Indices of the pursuers whose positions are drawn (the paper: all but the first).
+    pursuer_box : ((x_min, x_max), (y_min, y_max)) or None
+        Box for the drawn pursuers (m).
+    obstacles : int
+        Number of obstacles drawn and added to the listed ones.
+    obstacle_box : ((x_min, x_max), (y_min, y_max)) or None
+        Box for the drawn obstacle centres (m).
+    obstacle_radius : float
+        Radius of the drawn obstacles (m).
+    min_separation : float
+        Clearance kept between drawn objects and everything else (m).
+    max_tries : int
+        Rejection-sampling attempts per object before giving up.
+    """
+
+    pursuers: tuple[int, ...] = ()
+    pursuer_box: tuple[tuple[float, float], tuple[float, float]] | None = None
+    obstacles: int = 0
+    obstacle_box: tuple[tuple[float, float], tuple[float, float]] | None = None
+    obstacle_radius: float = 1.0
+    min_separation: float = 1.0
+    max_tries: int = 10_000
+
+    def __post_init__(self) -> None:
+        idx = tuple(self.pursuers)
+        if any(isinstance(i, bool) or not isinstance(i, int) or i < 0 for i in idx) or len(
+            set(idx)
+        ) != len(idx):
+            raise ScenarioError(
+                f"`random.pursuers` must be distinct non-negative pursuer indices, got {list(idx)}"
+            )
+        object.__setattr__(self, "pursuers", idx)
+        if idx:
+            object.__setattr__(self, "pursuer_box", _box("random.pursuer_box", self.pursuer_box))
+        if (
+            isinstance(self.obstacles, bool)
+            or not isinstance(self.obstacles, int)
+            or self.obstacles < 0
+        ):
+            raise ScenarioError(
+                f"`random.obstacles` must be a non-negative integer, got {self.obstacles!r}"
+            )
+        if self.obstacles:
+            object.__setattr__(self, "obstacle_box", _box("random.obstacle_box", self.obstacle_box))
+        if _real("random.obstacle_radius", self.obstacle_radius) <= 0:
+            raise ScenarioError(
+                f"`random.obstacle_radius` must be positive, got {self.obstacle_radius!r}"
+            )
+        if _real("random.min_separation", self.min_separation) < 0:
+            raise ScenarioError(
+                f"`random.min_separation` must be non-negative, got {self.min_separation!r}"
+            )
+        if (
+            isinstance(self.max_tries, bool)
+            or not isinstance(self.max_tries, int)
+            or self.max_tries < 1
+        ):
+            raise ScenarioError(
+                f"`random.max_tries` must be a positive integer, got {self.max_tries!r}"
+            )
+
+
+GAME_KINDS = ("game", "autopilot")
+
+
 @dataclass(frozen=True)
 class Scenario:
-    """One game: robots, obstacles and every parameter, passed explicitly."""
+    """One game: robots, obstacles and every parameter, passed explicitly.
+
+    ``kind = "game"`` needs at least one pursuer and one evader; ``kind = "autopilot"`` is an
+    autopilot test (experiment A): robots following velocity schedules, no pursuer needed.
+    With a :class:`RandomSpec` the scenario is a *template*: :meth:`realize` draws the random
+    positions from ``seed`` (``simulate`` does this for you).
+    """
 
     pursuers: tuple[Pursuer, ...]
     evaders: tuple[Evader, ...]
@@ -147,19 +244,66 @@ class Scenario:
     controller: EscParams = field(default_factory=EscParams)
     simulation: SimulationParams = field(default_factory=SimulationParams)
     name: str = "game"
+    kind: str = "game"
+    seed: int = 0
+    random: RandomSpec | None = None
+    description: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pursuers", tuple(self.pursuers))
         object.__setattr__(self, "evaders", tuple(self.evaders))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        if self.kind not in GAME_KINDS:
+            raise ScenarioError(
+                f"`kind` must be one of {', '.join(map(repr, GAME_KINDS))}, got {self.kind!r}"
+            )
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ScenarioError(
+                f"`simulation.seed` must be a non-negative integer, got {self.seed!r}"
+            )
         if not self.evaders:
             raise ScenarioError("`evaders` must hold at least one evader, got none")
+        if self.kind == "game" and not self.pursuers:
+            raise ScenarioError("`pursuers` must hold at least one pursuer in a game, got none")
         for i, p in enumerate(self.pursuers):
             if not 0 <= p.target < len(self.evaders):
                 raise ScenarioError(
                     f"`pursuers[{i}].target` must be an evader index in 0..{len(self.evaders) - 1},"
                     f" got {p.target!r}"
                 )
+        if self.random is not None:
+            bad = [i for i in self.random.pursuers if i >= len(self.pursuers)]
+            if bad:
+                raise ScenarioError(
+                    f"`random.pursuers` must index the {len(self.pursuers)} listed pursuers, got {bad[0]}"
+                )
+        else:
+            self._check_overlaps()
+
+    def _check_overlaps(self) -> None:
+        """Reject robots starting inside an obstacle or on another robot."""
+        body = self.robot.body_radius
+        robots = [(f"pursuers[{i}]", p.position) for i, p in enumerate(self.pursuers)] + [
+            (f"evaders[{j}]", e.position) for j, e in enumerate(self.evaders)
+        ]
+        for a in range(len(robots)):
+            for b in range(a + 1, len(robots)):
+                d = math.dist(robots[a][1], robots[b][1])
+                if d < 2 * body:
+                    raise ScenarioError(
+                        f"`{robots[b][0]}.position` {list(robots[b][1])} is on {robots[a][0]} "
+                        f"({d:.3g} m apart); robots must start at least 2 * robot.body_radius = "
+                        f"{2 * body:g} m apart"
+                    )
+        for name, pos in robots:
+            for k, o in enumerate(self.obstacles):
+                d = math.dist(pos, o.position)
+                if d < o.radius + body:
+                    raise ScenarioError(
+                        f"`{name}.position` {list(pos)} is inside obstacles[{k}] ({d:.3g} m from "
+                        f"its centre); a robot must start at least radius + robot.body_radius = "
+                        f"{o.radius + body:g} m from an obstacle centre"
+                    )
 
     @property
     def robot_names(self) -> list[str]:
@@ -173,6 +317,59 @@ class Scenario:
         from dataclasses import replace
 
         return replace(self, **changes)
+
+    def realize(self, seed: int | None = None) -> Scenario:
+        """The concrete game: draw what :attr:`random` asks for, from ``seed``.
+
+        ``seed`` defaults to :attr:`seed`. A scenario without a random section is returned
+        unchanged. The same seed always gives the same game.
+        """
+        if self.random is None:
+            return self
+        seed = self.seed if seed is None else seed
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ScenarioError(f"`seed` must be a non-negative integer, got {seed!r}")
+        rng = np.random.default_rng(int(seed))
+        spec = self.random
+        body = self.robot.body_radius
+        placed: list[tuple[tuple[float, float], float]] = []
+        pursuers = list(self.pursuers)
+        for i, p in enumerate(pursuers):
+            if i not in spec.pursuers:
+                placed.append((p.position, body))
+        placed += [(e.position, body) for e in self.evaders]
+        placed += [(o.position, o.radius) for o in self.obstacles]
+
+        def draw(box, radius: float, what: str) -> tuple[float, float]:
+            (x0, x1), (y0, y1) = box
+            for _ in range(spec.max_tries):
+                pt = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
+                if all(math.dist(pt, q) >= radius + r + spec.min_separation for q, r in placed):
+                    placed.append((pt, radius))
+                    return pt
+            raise ScenarioError(
+                f"could not place {what} in {list(map(list, box))} with min_separation "
+                f"{spec.min_separation:g} m after {spec.max_tries} tries; enlarge the box or "
+                "lower `random.min_separation`"
+            )
+
+        for i in spec.pursuers:
+            pursuers[i] = Pursuer(
+                draw(spec.pursuer_box, body, f"pursuers[{i}]"),
+                pursuers[i].heading,
+                pursuers[i].speed,
+                pursuers[i].target,
+            )
+        obstacles = list(self.obstacles) + [
+            Obstacle(
+                draw(spec.obstacle_box, spec.obstacle_radius, f"random obstacle {k}"),
+                spec.obstacle_radius,
+            )
+            for k in range(spec.obstacles)
+        ]
+        return self.replace(
+            pursuers=tuple(pursuers), obstacles=tuple(obstacles), random=None, seed=int(seed)
+        )
 
 
 @dataclass
@@ -193,6 +390,8 @@ class Batch:
     simulation: SimulationParams
     robot: RobotParams
     names: list[str]
+    #: The (realized) scenarios the batch was packed from, when known.
+    scenarios: list[Scenario] | None = None
 
     @property
     def size(self) -> int:
@@ -209,6 +408,7 @@ class Batch:
         """Pack games with equal robot and obstacle counts and equal simulation settings."""
         if not scenarios:
             raise ScenarioError("a batch needs at least one scenario, got none")
+        scenarios = [sc.realize() for sc in scenarios]
         first = scenarios[0]
         shape = (len(first.pursuers), len(first.evaders), len(first.obstacles))
         for b, sc in enumerate(scenarios):
@@ -252,5 +452,5 @@ class Batch:
             params[b] = pack(sc.robot, sc.autopilot, sc.controller, sc.simulation)
         return cls(
             pose, target, kind, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params,
-            n_p, first.simulation, first.robot, first.robot_names,
+            n_p, first.simulation, first.robot, first.robot_names, list(scenarios),
         )  # fmt: skip

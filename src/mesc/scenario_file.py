@@ -1,0 +1,418 @@
+"""TOML scenario files: load (validated), dump, and the paper's shipped scenarios.
+
+The format is documented in ``docs/scenarios.md``.  Every error names the file, the field
+with its path (``pursuers[2].position``), the value and what was expected; unknown keys are
+rejected, with a suggestion when one is close to a known key.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import tomllib
+from dataclasses import fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .errors import MescError, ScenarioError
+from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
+from .world import Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule
+
+#: Controller kinds as written in files ("esc" standard, "mesc" modified) -> EscParams.kind.
+CONTROLLER_KINDS = {
+    "esc": "standard",
+    "mesc": "modified",
+    "standard": "standard",
+    "modified": "modified",
+}
+_FILE_KIND = {"standard": "esc", "modified": "mesc"}
+
+_TOP = {
+    "name",
+    "kind",
+    "description",
+    "simulation",
+    "robot",
+    "controller",
+    "pursuers",
+    "evaders",
+    "obstacles",
+    "random",
+}
+_SIM = {f.name for f in fields(SimulationParams)} | {"seed"}
+_ROBOT = {f.name for f in fields(RobotParams)}
+_ESC = {f.name for f in fields(EscParams)}
+_AP = {f.name for f in fields(AutopilotParams)}
+_CONTROLLER = _ESC | _AP
+_PURSUER = {"position", "heading", "speed", "target"}
+_EVADER = {"position", "heading", "speed", "velocity", "schedule"}
+_OBSTACLE = {"position", "radius", "velocity"}
+_RANDOM = {f.name for f in fields(RandomSpec)}
+
+
+class _Ctx:
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, path: str, message: str) -> ScenarioError:
+        return ScenarioError(f"{self.source}: `{path}` {message}")
+
+    def keys(self, table: Any, allowed: set[str], path: str) -> dict:
+        if not isinstance(table, dict):
+            raise self.fail(path, f"must be a table, got {table!r}")
+        for key in table:
+            if key not in allowed:
+                close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
+                hint = (
+                    f"; did you mean `{close[0]}`?"
+                    if close
+                    else f"; expected one of: {', '.join(sorted(allowed))}"
+                )
+                full = f"{path}.{key}" if path else key
+                raise ScenarioError(f"{self.source}: unknown key `{full}`{hint}")
+        return table
+
+    def number(
+        self, value: Any, path: str, *, positive: bool = False, allow_inf: bool = False
+    ) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(path, f"must be a number, got {value!r}")
+        if math.isnan(value) or (math.isinf(value) and not allow_inf):
+            raise self.fail(path, f"must be a finite number, got {value!r}")
+        if positive and value <= 0:
+            raise self.fail(path, f"must be positive, got {value!r}")
+        return float(value)
+
+    def integer(self, value: Any, path: str, *, minimum: int = 0) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.fail(path, f"must be an integer >= {minimum}, got {value!r}")
+        return value
+
+    def vec2(self, value: Any, path: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.fail(path, f"must be a pair of numbers [x, y], got {value!r}")
+        return self.number(value[0], f"{path}[0]"), self.number(value[1], f"{path}[1]")
+
+    def text(self, value: Any, path: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(path, f"must be a string, got {value!r}")
+        return value
+
+
+def _params(ctx: _Ctx, cls, table: dict, path: str, inf_ok: set[str] = frozenset()):
+    kwargs = {}
+    for f in fields(cls):
+        if f.name not in table:
+            continue
+        value = table[f.name]
+        if f.type in ("float", float):
+            kwargs[f.name] = ctx.number(value, f"{path}.{f.name}", allow_inf=f.name in inf_ok)
+        elif f.type in ("int", int):
+            kwargs[f.name] = ctx.integer(value, f"{path}.{f.name}")
+        else:
+            kwargs[f.name] = ctx.text(value, f"{path}.{f.name}")
+    try:
+        return cls(**kwargs)
+    except MescError as exc:
+        raise ScenarioError(f"{ctx.source}: {exc}") from None
+
+
+def _schedule(ctx: _Ctx, value: Any, path: str) -> Schedule:
+    if not isinstance(value, list) or not value:
+        raise ctx.fail(path, f"must be a non-empty list of [t, vx, vy] rows, got {value!r}")
+    times, vels = [], []
+    for k, row in enumerate(value):
+        if not isinstance(row, list) or len(row) != 3:
+            raise ctx.fail(f"{path}[{k}]", f"must be [t, vx, vy], got {row!r}")
+        t = ctx.number(row[0], f"{path}[{k}][0]")
+        times.append(t)
+        vels.append((ctx.number(row[1], f"{path}[{k}][1]"), ctx.number(row[2], f"{path}[{k}][2]")))
+    if times[0] != 0.0:
+        raise ctx.fail(
+            f"{path}[0][0]", f"must be 0 (the schedule starts at t = 0), got {times[0]!r}"
+        )
+    for k in range(1, len(times)):
+        if times[k] <= times[k - 1]:
+            raise ctx.fail(
+                f"{path}[{k}][0]",
+                f"must be later than the previous row's {times[k - 1]!r}, got {times[k]!r}",
+            )
+    return Schedule(tuple(times), tuple(vels))
+
+
+def _array(ctx: _Ctx, doc: dict, key: str) -> list:
+    value = doc.get(key, [])
+    if not isinstance(value, list) or any(not isinstance(v, dict) for v in value):
+        raise ctx.fail(key, f"must be an array of tables ([[{key}]]), got {value!r}")
+    return value
+
+
+def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
+    """Build a validated :class:`Scenario` from a parsed TOML document."""
+    ctx = _Ctx(source)
+    ctx.keys(doc, _TOP, "")
+    name = ctx.text(doc.get("name", Path(source).stem), "name")
+    kind = ctx.text(doc.get("kind", "game"), "kind")
+    description = ctx.text(doc.get("description", ""), "description")
+    sim_t = ctx.keys(doc.get("simulation", {}), _SIM, "simulation")
+    seed = ctx.integer(sim_t.get("seed", 0), "simulation.seed")
+    sim = _params(
+        ctx, SimulationParams, {k: v for k, v in sim_t.items() if k != "seed"}, "simulation"
+    )
+    robot = _params(
+        ctx,
+        RobotParams,
+        ctx.keys(doc.get("robot", {}), _ROBOT, "robot"),
+        "robot",
+        {"speed_limit", "turn_rate_limit"},
+    )
+    ctl = dict(ctx.keys(doc.get("controller", {}), _CONTROLLER, "controller"))
+    if "kind" in ctl:
+        k = ctx.text(ctl["kind"], "controller.kind")
+        if k not in CONTROLLER_KINDS:
+            raise ctx.fail(
+                "controller.kind",
+                f"must be one of 'esc' (standard) or 'mesc' (modified), got {k!r}",
+            )
+        ctl["kind"] = CONTROLLER_KINDS[k]
+    esc = _params(
+        ctx,
+        EscParams,
+        {k: v for k, v in ctl.items() if k in _ESC},
+        "controller",
+        {"d_range", "r_obs"},
+    )
+    autopilot = _params(
+        ctx, AutopilotParams, {k: v for k, v in ctl.items() if k in _AP}, "controller"
+    )
+
+    rnd_t = doc.get("random")
+    drawn: set[int] = set()
+    random = None
+    if rnd_t is not None:
+        ctx.keys(rnd_t, _RANDOM, "random")
+        kw: dict[str, Any] = {}
+        if "pursuers" in rnd_t:
+            idx = rnd_t["pursuers"]
+            if not isinstance(idx, list):
+                raise ctx.fail("random.pursuers", f"must be a list of pursuer indices, got {idx!r}")
+            kw["pursuers"] = tuple(
+                ctx.integer(i, f"random.pursuers[{k}]") for k, i in enumerate(idx)
+            )
+            drawn = set(kw["pursuers"])
+        for key in ("pursuer_box", "obstacle_box"):
+            if key in rnd_t:
+                box = rnd_t[key]
+                if not isinstance(box, list) or len(box) != 2:
+                    raise ctx.fail(
+                        f"random.{key}", f"must be [[x_min, x_max], [y_min, y_max]], got {box!r}"
+                    )
+                kw[key] = tuple(ctx.vec2(row, f"random.{key}[{k}]") for k, row in enumerate(box))
+        if "obstacles" in rnd_t:
+            kw["obstacles"] = ctx.integer(rnd_t["obstacles"], "random.obstacles")
+        for key in ("obstacle_radius", "min_separation"):
+            if key in rnd_t:
+                kw[key] = ctx.number(rnd_t[key], f"random.{key}")
+        if "max_tries" in rnd_t:
+            kw["max_tries"] = ctx.integer(rnd_t["max_tries"], "random.max_tries", minimum=1)
+        try:
+            random = RandomSpec(**kw)
+        except MescError as exc:
+            raise ScenarioError(f"{source}: {exc}") from None
+
+    pursuers = []
+    for i, p in enumerate(_array(ctx, doc, "pursuers")):
+        path = f"pursuers[{i}]"
+        ctx.keys(p, _PURSUER, path)
+        if "position" in p:
+            pos = ctx.vec2(p["position"], f"{path}.position")
+        elif i in drawn:
+            pos = (0.0, 0.0)  # placeholder: drawn by Scenario.realize
+        else:
+            raise ctx.fail(
+                f"{path}.position",
+                "is missing (give [x, y], or list the pursuer in random.pursuers)",
+            )
+        pursuers.append(
+            Pursuer(
+                pos,
+                ctx.number(p.get("heading", 0.0), f"{path}.heading"),
+                ctx.number(p.get("speed", 0.0), f"{path}.speed"),
+                ctx.integer(p.get("target", 0), f"{path}.target"),
+            )
+        )
+    evaders = []
+    for j, e in enumerate(_array(ctx, doc, "evaders")):
+        path = f"evaders[{j}]"
+        ctx.keys(e, _EVADER, path)
+        if "position" not in e:
+            raise ctx.fail(f"{path}.position", "is missing (give [x, y])")
+        if ("velocity" in e) == ("schedule" in e):
+            raise ctx.fail(
+                path,
+                "must give exactly one of `velocity = [vx, vy]` or `schedule = [[t, vx, vy], ...]`",
+            )
+        motion = (
+            Schedule.constant(ctx.vec2(e["velocity"], f"{path}.velocity"))
+            if "velocity" in e
+            else _schedule(ctx, e["schedule"], f"{path}.schedule")
+        )
+        heading = ctx.number(e["heading"], f"{path}.heading") if "heading" in e else None
+        evaders.append(
+            Evader(
+                ctx.vec2(e["position"], f"{path}.position"),
+                motion,
+                heading,
+                ctx.number(e.get("speed", 0.0), f"{path}.speed"),
+            )
+        )
+    obstacles = []
+    for k, o in enumerate(_array(ctx, doc, "obstacles")):
+        path = f"obstacles[{k}]"
+        ctx.keys(o, _OBSTACLE, path)
+        if "position" not in o:
+            raise ctx.fail(f"{path}.position", "is missing (give [x, y])")
+        obstacles.append(
+            Obstacle(
+                ctx.vec2(o["position"], f"{path}.position"),
+                ctx.number(o.get("radius", 1.0), f"{path}.radius", positive=True),
+                ctx.vec2(o.get("velocity", [0.0, 0.0]), f"{path}.velocity"),
+            )
+        )
+    try:
+        return Scenario(
+            tuple(pursuers), tuple(evaders), tuple(obstacles), robot, autopilot, esc, sim,
+            name=name, kind=kind, seed=seed, random=random, description=description,
+        )  # fmt: skip
+    except MescError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def loads(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate scenario TOML text."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    return parse_scenario(doc, source)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario file (also a shipped name like ``"C1"``, see :func:`shipped`)."""
+    p = Path(path)
+    if not p.exists() and p.suffix == "" and str(path) in shipped_names():
+        return shipped(str(path))
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror})") from None
+    return loads(text, str(path))
+
+
+def to_document(sc: Scenario) -> dict:
+    """The TOML document (a dict) of a scenario; ``parse_scenario`` inverts it."""
+    doc: dict[str, Any] = {"name": sc.name, "kind": sc.kind}
+    if sc.description:
+        doc["description"] = sc.description
+    doc["simulation"] = {**sc.simulation.to_dict(), "seed": sc.seed}
+    doc["robot"] = sc.robot.to_dict()
+    ctl = sc.controller.to_dict()
+    ctl["kind"] = _FILE_KIND[ctl["kind"]]
+    doc["controller"] = {**ctl, **sc.autopilot.to_dict()}
+    doc["pursuers"] = [
+        {"position": list(p.position), "heading": p.heading, "speed": p.speed, "target": p.target}
+        for p in sc.pursuers
+    ]
+    evs = []
+    for e in sc.evaders:
+        row: dict[str, Any] = {"position": list(e.position), "heading": e.heading, "speed": e.speed}
+        if len(e.motion.times) == 1 and e.motion.times[0] == 0.0:
+            row["velocity"] = list(e.motion.velocities[0])
+        else:
+            row["schedule"] = [
+                [t, *v] for t, v in zip(e.motion.times, e.motion.velocities, strict=True)
+            ]
+        evs.append(row)
+    doc["evaders"] = evs
+    if sc.obstacles:
+        doc["obstacles"] = [
+            {"position": list(o.position), "radius": o.radius, "velocity": list(o.velocity)}
+            for o in sc.obstacles
+        ]
+    if sc.random is not None:
+        r = sc.random
+        rt: dict[str, Any] = {
+            "pursuers": list(r.pursuers),
+            "obstacles": r.obstacles,
+            "obstacle_radius": r.obstacle_radius,
+            "min_separation": r.min_separation,
+            "max_tries": r.max_tries,
+        }
+        if r.pursuer_box is not None:
+            rt["pursuer_box"] = [list(r.pursuer_box[0]), list(r.pursuer_box[1])]
+        if r.obstacle_box is not None:
+            rt["obstacle_box"] = [list(r.obstacle_box[0]), list(r.obstacle_box[1])]
+        doc["random"] = rt
+    return doc
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # JSON string escapes are valid TOML basic strings
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _toml_table(table: dict) -> list[str]:
+    return [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+
+
+def dumps(sc: Scenario) -> str:
+    """Scenario as TOML text (round-trips through :func:`loads`)."""
+    doc = to_document(sc)
+    lines = _toml_table({k: v for k, v in doc.items() if not isinstance(v, (dict, list))})
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            lines += ["", f"[{key}]", *_toml_table(value)]
+        elif isinstance(value, list):
+            for row in value:
+                lines += ["", f"[[{key}]]", *_toml_table(row)]
+    return "\n".join(lines) + "\n"
+
+
+def dump_scenario(sc: Scenario, path: str | Path) -> None:
+    """Write a scenario file."""
+    Path(path).write_text(dumps(sc), encoding="utf-8")
+
+
+def shipped_names() -> list[str]:
+    """Names of the scenario files shipped inside the package (the paper's experiments...)."""
+    folder = resources.files("mesc") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def shipped_path(name: str) -> Path:
+    """Path of a shipped scenario file."""
+    if name not in shipped_names():
+        raise ScenarioError(
+            f"`scenario` must be one of the shipped scenarios {', '.join(shipped_names())}, got {name!r}"
+        )
+    return Path(str(resources.files("mesc") / "scenarios" / f"{name}.toml"))
+
+
+def shipped(name: str) -> Scenario:
+    """Load a shipped scenario by name (``"A"``, ``"B_standard"``, ``"C1"``, ...)."""
+    return load_scenario(shipped_path(name))

@@ -1,0 +1,136 @@
+"""Trajectories as self-describing xarray datasets, saved as NetCDF.
+
+Why NetCDF through xarray: a trajectory is labelled N-D data (time x robot, time x
+obstacle) with units and metadata; NetCDF keeps dimensions, coordinates, units and the
+scenario itself in one file that xarray, netCDF tools, MATLAB, Julia or R open directly.
+It is written with SciPy's NetCDF-3 writer, so no extra binary library is needed.
+
+    >>> import xarray as xr                                      # doctest: +SKIP
+    >>> ds = xr.open_dataset("out/trajectory.nc")                # doctest: +SKIP
+    >>> df = ds[["x", "y", "vx", "vy"]].to_dataframe()          # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .params import P_KWAY
+
+_ROBOT_VARS = {
+    "x": ("m", "x position of the centre C (earth frame)"),
+    "y": ("m", "y position of the centre C (earth frame)"),
+    "theta": ("rad", "heading"),
+    "v": ("m/s", "body-frame linear velocity, eq. (8)"),
+    "omega": ("rad/s", "angular velocity, eq. (8)"),
+    "vx": ("m/s", "earth-frame velocity, x"),
+    "vy": ("m/s", "earth-frame velocity, y"),
+    "command_vx": ("m/s", "desired earth-frame velocity given to the autopilot, x"),
+    "command_vy": ("m/s", "desired earth-frame velocity given to the autopilot, y"),
+    "tau_r": ("N m", "right wheel torque, eq. (9)"),
+    "tau_l": ("N m", "left wheel torque, eq. (9)"),
+    "waypoint_x": ("m", "moving waypoint x_r, eq. (19)"),
+    "waypoint_y": ("m", "moving waypoint y_r, eq. (20)"),
+}
+
+
+def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
+    """Game ``b`` of a :class:`~mesc.engine.Result` as an :class:`xarray.Dataset`.
+
+    Dimensions ``time`` (s), ``robot`` (names ``"pursuer 0"``, ..., ``"evader 0"``) and
+    ``obstacle``; every variable carries ``units`` and ``long_name``.  The scenario (as
+    TOML text) and the metrics (as JSON) are stored in the attributes.
+    """
+    import xarray as xr
+
+    from . import __version__
+    from .errors import ParameterError
+
+    if result.t.size == 0:
+        raise ParameterError("the result has no recorded trajectory (record_every = 0)")
+    batch = result.batch
+    st = result.states()
+    wp = result.waypoints()
+    data = {
+        "x": st["x"][b], "y": st["y"][b], "theta": st["theta"][b], "v": st["v"][b],
+        "omega": st["omega"][b], "vx": st["vx"][b], "vy": st["vy"][b],
+        "command_vx": result.command[b, :, :, 0], "command_vy": result.command[b, :, :, 1],
+        "tau_r": result.torque[b, :, :, 0], "tau_l": result.torque[b, :, :, 1],
+        "waypoint_x": wp[b, :, :, 0], "waypoint_y": wp[b, :, :, 1],
+    }  # fmt: skip
+    ds = xr.Dataset(
+        {
+            k: (
+                ("time", "robot"),
+                np.asarray(v),
+                {"units": _ROBOT_VARS[k][0], "long_name": _ROBOT_VARS[k][1]},
+            )
+            for k, v in data.items()
+        },
+        coords={
+            "time": ("time", result.t, {"units": "s", "long_name": "simulation time"}),
+            "robot": ("robot", np.array(batch.names)),
+            "role": (
+                "robot",
+                np.array(
+                    ["pursuer"] * batch.n_pursuers
+                    + ["evader"] * (batch.n_robots - batch.n_pursuers)
+                ),
+            ),
+        },
+    )
+    k = batch.obs_pos.shape[1]
+    if k:
+        obs = batch.obs_pos[b][None] + result.t[:, None, None] * batch.obs_vel[b][None]
+        ds["obstacle_x"] = (
+            ("time", "obstacle"),
+            obs[..., 0],
+            {"units": "m", "long_name": "obstacle centre x"},
+        )
+        ds["obstacle_y"] = (
+            ("time", "obstacle"),
+            obs[..., 1],
+            {"units": "m", "long_name": "obstacle centre y"},
+        )
+        ds["obstacle_radius"] = (
+            ("obstacle",),
+            batch.obs_radius[b],
+            {"units": "m", "long_name": "obstacle radius"},
+        )
+        ds = ds.assign_coords(obstacle=np.arange(k))
+    ds.attrs.update(
+        {
+            "title": "mesc trajectory",
+            "mesc_version": __version__,
+            "model": batch.simulation.model,
+            "dt_s": batch.simulation.dt,
+            "k_way": float(batch.params[b, P_KWAY]),
+            "status": int(result.status[b]),
+        }
+    )
+    if scenario is not None:
+        from .scenario_file import dumps
+
+        ds.attrs["scenario_toml"] = dumps(scenario)
+    if metrics is not None:
+        ds.attrs["metrics_json"] = json.dumps(metrics)
+    return ds
+
+
+def save_dataset(ds, path: str | Path) -> None:
+    """Write a trajectory dataset as NetCDF (SciPy engine, NetCDF-3 64-bit offset)."""
+    ds.to_netcdf(path, engine="scipy", format="NETCDF3_64BIT")
+
+
+def load_trajectory(path: str | Path):
+    """Open a trajectory file written by ``mesc run`` as an :class:`xarray.Dataset`."""
+    import xarray as xr
+
+    from .errors import MescError
+
+    try:
+        return xr.load_dataset(path, engine="scipy")
+    except (OSError, ValueError, TypeError) as exc:
+        raise MescError(f"{path}: cannot read the trajectory file ({exc})") from None
