@@ -132,7 +132,8 @@ def test_engine_matches_reference_rich(rich_scenario, model):
     # the schedule switches happened: the evader's heading follows the third segment
     assert abs(res.command[0, -1, 3, 0] - (-0.8)) < 1e-15
     # the fast evader's command is clipped to speed_limit, keeping its direction
-    np.testing.assert_allclose(res.command[0, :, 4], [[0.0, sc.robot.speed_limit]], atol=1e-15)
+    clipped = np.broadcast_to([0.0, sc.robot.speed_limit], res.command[0, :, 4].shape)
+    np.testing.assert_allclose(res.command[0, :, 4], clipped, rtol=0, atol=1e-15)
 
 
 @settings(max_examples=6)

@@ -282,12 +282,14 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
             )
         )
     try:
-        return Scenario(
+        sc = Scenario(
             tuple(pursuers), tuple(evaders), tuple(obstacles), robot, autopilot, esc, sim,
             name=name, kind=kind, seed=seed, random=random, description=description,
         )  # fmt: skip
+        sc.realize()  # the file's own draw must succeed (and pass the overlap checks)
     except MescError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
+    return sc
 
 
 def loads(text: str, source: str = "<string>") -> Scenario:
