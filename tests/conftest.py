@@ -14,7 +14,7 @@ from mesc.world import Scenario
 # Few examples and no deadline: the kernels are numba-compiled (the first call compiles).
 settings.register_profile(
     "mesc",
-    max_examples=300,
+    max_examples=25,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow],
 )

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mesc.engine import simulate
-from mesc.experiments import PAPER, ExperimentSettings, run_a, run_b, run_c, scenario_a
+from mesc.experiments import PAPER, ExperimentSettings, run_a, run_b, run_c, scenario_a, scenario_c
 
 
 @pytest.fixture(scope="module")
@@ -98,13 +98,15 @@ def test_c_final_formation(exp_c):
 
 
 def test_c_no_collision_and_minima_well_above_sizes(exp_c):
-    _, m = exp_c
-    s = ExperimentSettings()
-    contact = 2 * s.robot.body_radius
+    n, m = exp_c
+    sc = scenario_c(n)
+    body = sc.robot.body_radius
+    contact = 2 * body
     assert not m["collision"]
     assert m["min_pursuer_pursuer_m"] > 2 * contact
     assert m["min_pursuer_evader_m"] > 2 * contact
-    assert m["min_pursuer_obstacle_m"] > 2 * (s.robot.body_radius + 1.0)
+    assert all(o.radius == 1.0 for o in sc.obstacles)
+    assert m["min_pursuer_obstacle_m"] > 2 * (body + 1.0)
 
 
 def test_c_covers_the_paper_event_times(exp_c):
