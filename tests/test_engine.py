@@ -261,9 +261,14 @@ def test_divergence_without_check_reports_status(unbounded_c1):
     t_fail = float(res.fail_time[0])
     k_fail = int(round(t_fail / unbounded_c1.simulation.dt))
     assert 0 < k_fail <= unbounded_c1.simulation.n_steps
-    # samples before the failure are recorded and finite; nothing non-finite is returned
-    for name in ("state", "command", "torque", "final_state"):
-        assert np.all(np.isfinite(getattr(res, name))), name
+    # samples before the failure are recorded and finite; the ones never reached are NaN
+    # (not zeros that would read as robots at the origin); the final state is the last good one
+    for name in ("state", "command", "torque"):
+        arr = getattr(res, name)
+        assert np.all(np.isfinite(arr[0, :k_fail])), name
+        assert np.all(np.isnan(arr[0, k_fail:])), name
+    assert np.all(np.isfinite(res.final_state))
+    assert np.array_equal(res.final_state[0], res.state[0, k_fail - 1])
     assert np.all(np.isfinite(res.minima))
     assert np.any(res.state[0, k_fail - 1] != 0)
     # the same error as check=True, raised by Result.check

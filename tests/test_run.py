@@ -129,5 +129,5 @@ def test_blow_up_is_an_error_naming_robot_and_time(tmp_path, capsys):
     )
     assert cli.main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert "pursuer 0" in err and "t = 0.020 s" in err and "Traceback" not in err
+    assert "pursuer 2" in err and "t = 0.010 s" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()

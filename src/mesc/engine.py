@@ -31,6 +31,7 @@ from .params import (
     P_A,
     P_BODY_R,
     P_DIV_SPEED,
+    P_DIV_TURN,
     P_DT,
     P_EULER,
     P_HALF_W,
@@ -102,6 +103,7 @@ def _run_game(
     n_o = obs_pos.shape[1]
     cmd = np.zeros((n_r, 2))
     tau = np.zeros((n_r, 2))
+    nxt = np.zeros((n_r, 6))
     obs = np.zeros((n_o, 2))
     seg = np.zeros(n_e, dtype=np.int64)
     dt = p[P_DT]
@@ -112,6 +114,7 @@ def _run_game(
     k1, k2, k3, k4, kway = p[P_K1], p[P_K2], p[P_K3], p[P_K4], p[P_KWAY]
     kesc, vmax, wmax = p[P_KESC], p[P_VMAX], p[P_WMAX]
     div2 = p[P_DIV_SPEED] * p[P_DIV_SPEED]
+    divw2 = p[P_DIV_TURN] * p[P_DIV_TURN]
     body = p[P_BODY_R]
     for k in range(n_steps + 1):
         t = k * dt
@@ -156,7 +159,8 @@ def _run_game(
             rec_tau[b, kk] = tau
         if k == n_steps:
             break
-        # 4. plant, torque held over the sample
+        # 4. plant, torque held over the sample; all robots first, then the check, so that
+        # a failed game's final state is one instant (t_k) for every robot
         for r in range(n_r):
             if euler:
                 s0, s1, s2, s3, s4, s5 = euler_step(
@@ -168,23 +172,32 @@ def _run_game(
                     st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5],
                     tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
                 )  # fmt: skip
+            nxt[r, 0] = s0
+            nxt[r, 1] = s1
+            nxt[r, 2] = s2
+            nxt[r, 3] = s3
+            nxt[r, 4] = s4
+            nxt[r, 5] = s5
+        for r in range(n_r):
             if full:
-                sp2 = s3 * s3 + s4 * s4
+                sp2 = nxt[r, 3] * nxt[r, 3] + nxt[r, 4] * nxt[r, 4]
+                w2 = nxt[r, 5] * nxt[r, 5]
             else:
-                sp2 = s3 * s3
-            # NaN fails every comparison, so test for "not finite" explicitly.
-            ok = sp2 <= div2 and math.isfinite(s0 + s1 + s2 + s4 + s5)
+                sp2 = nxt[r, 3] * nxt[r, 3]
+                w2 = nxt[r, 4] * nxt[r, 4]
+            # NaN fails every comparison, so "ok" is written to be False for NaN.
+            ok = sp2 <= div2 and w2 <= divw2 and math.isfinite(nxt[r, 0] + nxt[r, 1] + nxt[r, 2])
             if not ok:
                 status[b] = 1
                 fail_robot[b] = r
                 fail_t[b] = (k + 1) * dt
+                if rec_every > 0:  # samples never reached are NaN, not zeros
+                    for kk in range(k // rec_every + 1, rec_state.shape[1]):
+                        rec_state[b, kk] = np.nan
+                        rec_cmd[b, kk] = np.nan
+                        rec_tau[b, kk] = np.nan
                 return
-            st[r, 0] = s0
-            st[r, 1] = s1
-            st[r, 2] = s2
-            st[r, 3] = s3
-            st[r, 4] = s4
-            st[r, 5] = s5
+        st[:, :] = nxt
 
 
 @njit(cache=True, parallel=True)
@@ -223,7 +236,8 @@ class Result:
         First time (s) a pursuer touched another pursuer, an evader or an obstacle (centre
         distance below the sum of the radii); ``nan`` if never.
     status : ndarray, shape (B,)
-        0 for a finished game, 1 for a numerical blow-up.
+        0 for a finished game, 1 for a numerical blow-up (its ``final_state`` is the last
+        good sample, and its recorded samples after the failure are NaN).
     fail_robot, fail_time : ndarray, shape (B,)
         Robot index and time (s) of a blow-up (-1 / nan otherwise).
     batch : Batch
@@ -251,7 +265,8 @@ class Result:
         """Recorded states as named arrays ``(B, T, R)``: x, y, theta, v, omega, vx, vy."""
         from .robot import from_native
 
-        return from_native(self.state, self.batch.robot.axle_offset, self.model)
+        a = self.batch.params[:, P_A].reshape((-1,) + (1,) * (self.state.ndim - 2))
+        return from_native(self.state, a, self.model)
 
     def waypoints(self) -> np.ndarray:
         """Waypoints of eq. (19)-(20), shape ``(B, T, R, 2)`` (m)."""

@@ -196,6 +196,9 @@ def formation_equilibrium(n_pursuers: int, esc: EscParams) -> tuple[float, float
 
     For ``n = 3``: ``K_at (r - delta_it) + 3 K_aa (sqrt(3) r - delta_ij) = 0``.
 
+    With the gate, several radii may balance (for ``n >= 5`` the long diagonals may be in or
+    out of range); the smallest is returned.
+
     Returns
     -------
     (side, radius) : tuple of float
@@ -218,7 +221,23 @@ def formation_equilibrium(n_pursuers: int, esc: EscParams) -> tuple[float, float
             np.sum(np.where(gate, weight * (s - esc.delta_ij), 0.0))
         )
 
-    # radial(0) < 0 and radial grows without bound: bracket and solve.
-    hi = max(esc.delta_it, esc.delta_ij) * 4.0
-    r = brentq(radial, 1e-9, hi, xtol=1e-14, rtol=1e-14)
+    # The gates make radial() piecewise continuous, so it may have several roots, and
+    # sign changes at the gate jumps that are not roots. Scan outwards from r = 0 and return
+    # the smallest true root: the formation that closes in from outside settles there.
+    hi = 4.0 * max(esc.delta_it, esc.delta_ij)
+    grid = np.linspace(1e-9, hi, 4001)
+    values = [radial(float(x)) for x in grid]
+    r = math.nan
+    for lo_r, hi_r, f_lo, f_hi in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
+        if f_lo == 0.0:
+            r = float(lo_r)
+            break
+        if f_lo * f_hi < 0.0:
+            cand = brentq(radial, float(lo_r), float(hi_r), xtol=1e-14, rtol=1e-14)
+            scale = esc.k_at * esc.delta_it + esc.k_aa * esc.delta_ij
+            if abs(radial(cand)) <= 1e-9 * scale:
+                r = float(cand)
+                break
+    if not math.isfinite(r):
+        raise ParameterError(f"no formation equilibrium with radius below {hi:g} m for these gains")
     return (float(r * chord[0]) if n > 1 else math.nan), float(r)

@@ -23,8 +23,8 @@ from . import _validate as v
 P_MASS, P_A, P_INERTIA, P_WHEEL_R, P_HALF_W, P_BODY_R, P_VMAX = range(7)
 P_K1, P_K2, P_K3, P_K4, P_KWAY = range(7, 12)
 P_ESC_MOD, P_KAT, P_KAA, P_KAO, P_DIT, P_DIJ, P_DIK, P_KESC, P_DRANGE, P_ROBS = range(12, 22)
-P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX, P_EULER = range(22, 28)
-N_PARAMS = 28
+P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX, P_EULER, P_DIV_TURN = range(22, 29)
+N_PARAMS = 29
 
 MODELS = ("full", "reduced")
 INTEGRATORS = ("rk4", "euler")
@@ -202,6 +202,8 @@ class SimulationParams(_Params):
     divergence_speed : float
         A robot whose speed exceeds this (m/s), or whose state is non-finite, is a numerical
         blow-up (:class:`~mesc.errors.SimulationDivergedError`).
+    divergence_turn_rate : float
+        Likewise for the turn rate (rad/s).
     record_every : int
         Record the trajectory every this many samples (0: record nothing; metrics are
         computed online either way).
@@ -212,6 +214,7 @@ class SimulationParams(_Params):
     model: str = "full"
     integrator: str = "rk4"
     divergence_speed: float = 100.0
+    divergence_turn_rate: float = 100.0
     record_every: int = 1
 
     def __post_init__(self) -> None:
@@ -227,6 +230,7 @@ class SimulationParams(_Params):
         v.one_of("simulation.model", self.model, MODELS)
         v.one_of("simulation.integrator", self.integrator, INTEGRATORS)
         v.positive("simulation.divergence_speed", self.divergence_speed)
+        v.positive("simulation.divergence_turn_rate", self.divergence_turn_rate)
         if (
             isinstance(self.record_every, bool)
             or not isinstance(self.record_every, int)
@@ -276,6 +280,7 @@ def pack(
     p[P_MODEL_FULL] = 1.0 if sim.model == "full" else 0.0
     p[P_TV_MEASURED] = 1.0 if esc.target_velocity == "measured" else 0.0
     p[P_EULER] = 1.0 if sim.integrator == "euler" else 0.0
+    p[P_DIV_TURN] = sim.divergence_turn_rate
     return p
 
 

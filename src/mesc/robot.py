@@ -148,8 +148,11 @@ def to_native(pose_vel: np.ndarray, a: float, model: str) -> np.ndarray:
     return out
 
 
-def from_native(state: np.ndarray, a: float, model: str) -> dict[str, np.ndarray]:
-    """Split native states ``(..., 6)`` into named arrays (pose, body and earth velocity)."""
+def from_native(state: np.ndarray, a, model: str) -> dict[str, np.ndarray]:
+    """Split native states ``(..., 6)`` into named arrays (pose, body and earth velocity).
+
+    ``a`` (m) is a float or an array broadcasting against ``state[..., 0]``.
+    """
     st = np.asarray(state, dtype=float)
     th = st[..., 2]
     c, s = np.cos(th), np.sin(th)
