@@ -67,21 +67,42 @@ def autopilot_command(x, y, th, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max):
         ``(u1, u2, vc1, vc2)``: auxiliary input (m/s^2, rad/s^2) and the kinematic command
         ``v_c`` of eq. (15) (m/s, rad/s).
     """
+    return autopilot_command_cs(
+        x, y, math.cos(th), math.sin(th), v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max
+    )
+
+
+@kernel
+def autopilot_command_cs(x, y, c, s, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max):
+    """:func:`autopilot_command` with the heading given as ``c = cos th, s = sin th``.
+
+    ``theta_r = atan2(v_y, v_x)`` enters only through ``sin e3`` and ``cos e3``, which are
+    formed from the command direction and ``(c, s)`` without any inverse trigonometry:
+    ``sin e3 = (v_y c - v_x s) / v_r``, ``cos e3 = (v_x c + v_y s) / v_r``.
+    """
     vr = math.sqrt(vx * vx + vy * vy)
-    # Below 1 um/s the command direction is meaningless: hold the current heading.
-    thr = math.atan2(vy, vx) if vr > 1e-6 else th
     xr, yr = waypoint(x, y, vx, vy, k_way, dt)
-    e1, e2, e3 = tracking_error(x, y, th, xr, yr, thr)
+    dx = xr - x
+    dy = yr - y
+    e1 = c * dx + s * dy  # eq. (13)
+    e2 = -s * dx + c * dy
+    # Below 1 um/s the command direction is meaningless: hold the current heading (e3 = 0).
+    if vr > 1e-6:
+        sin_e3 = (vy * c - vx * s) / vr
+        cos_e3 = (vx * c + vy * s) / vr
+    else:
+        sin_e3 = 0.0
+        cos_e3 = 1.0
     # eq. (15): point target (no longitudinal feed-forward), omega_r = 0.
     vc1 = k1 * e1
-    vc2 = k2 * vr * e2 + k3 * vr * math.sin(e3)
+    vc2 = k2 * vr * e2 + k3 * vr * sin_e3
     # eq. (14) for a waypoint carried rigidly by the robot (command held over the step).
     ed1 = w * e2
     ed2 = -w * e1
     ed3 = -w
     # eq. (16)-(17) with constant references.
     vcd1 = k1 * ed1
-    vcd2 = k2 * vr * ed2 + k3 * vr * math.cos(e3) * ed3
+    vcd2 = k2 * vr * ed2 + k3 * vr * cos_e3 * ed3
     if vc2 > w_max:
         vc2 = w_max
         vcd2 = 0.0
@@ -100,4 +121,13 @@ def autopilot_torque(
 ):
     """Wheel torques ``(tau_R, tau_L)`` (N m) for a desired velocity: eq. (18) then eq. (9)."""
     u1, u2, _, _ = autopilot_command(x, y, th, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max)
+    return computed_torque(u1, u2, v, w, m, a, inertia, wr, hw)
+
+
+@kernel
+def autopilot_torque_cs(
+    x, y, c, s, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max, m, a, inertia, wr, hw
+):
+    """:func:`autopilot_torque` with the heading given as ``(cos th, sin th)``."""
+    u1, u2, _, _ = autopilot_command_cs(x, y, c, s, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max)
     return computed_torque(u1, u2, v, w, m, a, inertia, wr, hw)

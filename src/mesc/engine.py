@@ -23,10 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from .autopilot import autopilot_torque
+from .autopilot import autopilot_torque_cs
 from .errors import ParameterError, SimulationDivergedError
 from .esc import esc_command, esc_gradient
-from .integrate import euler_step, rk4_step
+from .integrate import euler_step, rk4_step_cs
 from .params import (
     P_A,
     P_BODY_R,
@@ -49,7 +49,7 @@ from .params import (
     P_WHEEL_R,
     P_WMAX,
 )
-from .robot import body_velocity, earth_velocity, to_native
+from .robot import earth_velocity, to_native
 from .world import Batch, Scenario
 
 #: Online metric columns of ``Result.minima`` / ``Result.minima_t``.
@@ -104,6 +104,7 @@ def _run_game(
     cmd = np.zeros((n_r, 2))
     tau = np.zeros((n_r, 2))
     nxt = np.zeros((n_r, 6))
+    cs = np.zeros((n_r, 2))
     obs = np.zeros((n_o, 2))
     seg = np.zeros(n_e, dtype=np.int64)
     dt = p[P_DT]
@@ -114,6 +115,8 @@ def _run_game(
     k1, k2, k3, k4, kway = p[P_K1], p[P_K2], p[P_K3], p[P_K4], p[P_KWAY]
     kesc, vmax, wmax = p[P_KESC], p[P_VMAX], p[P_WMAX]
     div2 = p[P_DIV_SPEED] * p[P_DIV_SPEED]
+    inv_j = 1.0 / (inertia + m * a * a)
+    inv_r = 1.0 / wr
     divw2 = p[P_DIV_TURN] * p[P_DIV_TURN]
     body = p[P_BODY_R]
     for k in range(n_steps + 1):
@@ -147,9 +150,18 @@ def _run_game(
             cmd[i, 0], cmd[i, 1] = esc_command(gx, gy, vtx, vty, kesc, vmax)
         # 3. autopilot torques
         for r in range(n_r):
-            v, w = body_velocity(st[r, 2], st[r, 3], st[r, 4], st[r, 5], full)
-            tau[r, 0], tau[r, 1] = autopilot_torque(
-                st[r, 0], st[r, 1], st[r, 2], v, w, cmd[r, 0], cmd[r, 1],
+            c = math.cos(st[r, 2])
+            s = math.sin(st[r, 2])
+            cs[r, 0] = c
+            cs[r, 1] = s
+            if full:  # eq. (3) inverted: v = xdot cos th + ydot sin th
+                v = st[r, 3] * c + st[r, 4] * s
+                w = st[r, 5]
+            else:
+                v = st[r, 3]
+                w = st[r, 4]
+            tau[r, 0], tau[r, 1] = autopilot_torque_cs(
+                st[r, 0], st[r, 1], c, s, v, w, cmd[r, 0], cmd[r, 1],
                 k1, k2, k3, k4, kway, dt, wmax, m, a, inertia, wr, hw,
             )  # fmt: skip
         if rec_every > 0 and k % rec_every == 0:
@@ -168,9 +180,9 @@ def _run_game(
                     tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
                 )  # fmt: skip
             else:
-                s0, s1, s2, s3, s4, s5 = rk4_step(
-                    st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5],
-                    tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
+                s0, s1, s2, s3, s4, s5 = rk4_step_cs(
+                    st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5], cs[r, 0],
+                    cs[r, 1], tau[r, 0], tau[r, 1], dt, m, a, inv_j, inv_r, hw, full,
                 )  # fmt: skip
             nxt[r, 0] = s0
             nxt[r, 1] = s1

@@ -49,6 +49,33 @@ def full_rhs(x, y, th, xd, yd, thd, tau_r, tau_l, m, a, inertia, wheel_r, half_w
 
 
 @kernel
+def full_rhs_cs(c, s, xd, yd, thd, tau_r, tau_l, m, a, inv_j, inv_r, half_w):
+    """:func:`full_rhs` with ``(c, s) = (cos th, sin th)`` and reciprocals precomputed.
+
+    ``inv_j = 1 / (I_c + m a^2)``, ``inv_r = 1 / R_a``. Returns
+    ``(xdot, ydot, thdot, xddot, yddot, thddot)``; the position does not enter.
+    """
+    lam = -m * (xd * c + yd * s) * thd
+    f = (tau_r + tau_l) * inv_r
+    cent = m * a * thd * thd
+    r1 = (f - cent) * c + s * lam
+    r2 = (f - cent) * s - c * lam
+    r3 = half_w * (tau_r - tau_l) * inv_r + a * lam
+    thdd = (r3 - a * (s * r1 - c * r2)) * inv_j
+    xdd = r1 / m - a * s * thdd
+    ydd = r2 / m + a * c * thdd
+    return xd, yd, thd, xdd, ydd, thdd
+
+
+@kernel
+def reduced_rhs_cs(c, s, v, w, tau_r, tau_l, m, a, inv_j, inv_r, half_w):
+    """:func:`reduced_rhs` with ``(c, s) = (cos th, sin th)`` and reciprocals precomputed."""
+    vd = (tau_r + tau_l) * inv_r / m
+    wd = half_w * (tau_r - tau_l) * inv_r * inv_j
+    return c * v - a * s * w, s * v + a * c * w, w, vd, wd, 0.0
+
+
+@kernel
 def reduced_rhs(x, y, th, v, w, tau_r, tau_l, m, a, inertia, wheel_r, half_w):
     """Right-hand side of the reduced model, eq. (3)-(5).
 
