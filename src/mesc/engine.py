@@ -30,6 +30,8 @@ from .integrate import euler_step, rk4_step_cs
 from .params import (
     P_A,
     P_BODY_R,
+    P_DIJ,
+    P_DIT,
     P_DIV_SPEED,
     P_DIV_TURN,
     P_DT,
@@ -93,9 +95,35 @@ def _update_minima(st, n_p, n_r, obs, obs_r, n_o, body, t, mins, mins_t, contact
 
 
 @njit(cache=True, nogil=True)
+def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
+    """All pursuers within tolerance of delta_it from their evader and their nearest
+    fellow pursuer within tolerance of delta_ij (squared distances, no square root)."""
+    for i in range(n_p):
+        ti = n_p + target[i]
+        dx = st[i, 0] - st[ti, 0]
+        dy = st[i, 1] - st[ti, 1]
+        d2 = dx * dx + dy * dy
+        if d2 < pe_lo2 or d2 > pe_hi2:
+            return False
+        if n_p > 1:
+            near = math.inf
+            for j in range(n_p):
+                if j != i:
+                    dx = st[i, 0] - st[j, 0]
+                    dy = st[i, 1] - st[j, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 < near:
+                        near = d2
+            if near < pp_lo2 or near > pp_hi2:
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def _run_game(
     b, state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, p, n_steps,
     rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
+    enc_tol, encircle_t,
 ):  # fmt: skip
     st = state[b]
     n_r = st.shape[0]
@@ -115,6 +143,13 @@ def _run_game(
     k1, k2, k3, k4, kway = p[P_K1], p[P_K2], p[P_K3], p[P_K4], p[P_KWAY]
     kesc, vmax, wmax = p[P_KESC], p[P_VMAX], p[P_WMAX]
     div2 = p[P_DIV_SPEED] * p[P_DIV_SPEED]
+    pe_lo = max(p[P_DIT] - enc_tol[0], 0.0)
+    pe_hi = p[P_DIT] + enc_tol[0]
+    pp_lo = max(p[P_DIJ] - enc_tol[1], 0.0)
+    pp_hi = p[P_DIJ] + enc_tol[1]
+    pe_lo2, pe_hi2, pp_lo2, pp_hi2 = pe_lo * pe_lo, pe_hi * pe_hi, pp_lo * pp_lo, pp_hi * pp_hi
+    tgt = target[b]
+    last_out = -1.0
     inv_j = 1.0 / (inertia + m * a * a)
     inv_r = 1.0 / wr
     divw2 = p[P_DIV_TURN] * p[P_DIV_TURN]
@@ -125,6 +160,10 @@ def _run_game(
             obs[o, 0] = obs_pos[b, o, 0] + obs_vel[b, o, 0] * t
             obs[o, 1] = obs_pos[b, o, 1] + obs_vel[b, o, 1] * t
         _update_minima(st, n_p, n_r, obs, obs_r[b], n_o, body, t, mins[b], mins_t[b], contact_t[b])
+        if n_p > 0 and not _encircled(st, n_p, tgt, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
+            last_out = t
+        # encircled from the sample after the last one outside the tolerances, to the end
+        encircle_t[b] = (last_out + dt if last_out >= 0.0 else 0.0) if last_out < t else math.nan
         # 1. evader commands from their schedules
         for e in range(n_e):
             while seg[e] + 1 < sched_n[b, e] and sched_t[b, e, seg[e] + 1] <= t + 1e-9 * dt:
@@ -216,12 +255,13 @@ def _run_game(
 def _run_batch(
     state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params, n_steps,
     rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
+    enc_tol, encircle_t,
 ):  # fmt: skip
     for b in prange(state.shape[0]):
         _run_game(
             b, state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params[b],
             n_steps, rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status,
-            fail_robot, fail_t,
+            fail_robot, fail_t, enc_tol, encircle_t,
         )  # fmt: skip
 
 
@@ -254,6 +294,13 @@ class Result:
         Robot index and time (s) of a blow-up (-1 / nan otherwise).
     batch : Batch
         The games that were run.
+    encircle_t : ndarray, shape (B,)
+        Time to encircle (s): the first sample from which, to the end of the run, every
+        pursuer is within ``encircle_tolerance[0]`` of ``delta_it`` from its evader and
+        within ``encircle_tolerance[1]`` of ``delta_ij`` from its nearest fellow pursuer;
+        NaN if the game does not end encircled.
+    encircle_tolerance : (float, float)
+        The tolerances used (m).
     """
 
     t: np.ndarray
@@ -268,6 +315,8 @@ class Result:
     fail_robot: np.ndarray
     fail_time: np.ndarray
     batch: Batch
+    encircle_t: np.ndarray
+    encircle_tolerance: tuple[float, float] = (1.0, 0.25)
 
     @property
     def model(self) -> str:
@@ -355,7 +404,11 @@ class Result:
 
 
 def simulate(
-    games: Scenario | Batch | list[Scenario], *, record_every: int | None = None, check: bool = True
+    games: Scenario | Batch | list[Scenario],
+    *,
+    record_every: int | None = None,
+    check: bool = True,
+    encircle_tolerance: tuple[float, float] = (1.0, 0.25),
 ) -> Result:
     """Run a batch of games in compiled code.
 
@@ -369,6 +422,10 @@ def simulate(
     check : bool
         Raise :class:`SimulationDivergedError` if any game blew up (default). With
         ``False`` the caller inspects ``Result.status`` (as sweeps do).
+    encircle_tolerance : (float, float)
+        Tolerances (m) of the encirclement test: every pursuer within ``[0]`` of
+        ``delta_it`` from its evader, and its nearest fellow pursuer within ``[1]`` of
+        ``delta_ij`` (see ``Result.encircle_t``).
     """
     if isinstance(games, Scenario):
         batch = Batch.from_scenarios([games])
@@ -399,6 +456,12 @@ def simulate(
     mins = np.full((bsz, 3), np.inf)
     mins_t = np.full((bsz, 3), np.nan)
     contact_t = np.full((bsz, 3), np.nan)
+    encircle_t = np.full(bsz, np.nan)
+    tol = np.asarray(encircle_tolerance, dtype=float)
+    if tol.shape != (2,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
+        raise ParameterError(
+            f"`encircle_tolerance` must be two positive distances (m), got {encircle_tolerance!r}"
+        )
     status = np.zeros(bsz, dtype=np.int64)
     fail_robot = np.full(bsz, -1, dtype=np.int64)
     fail_t = np.full(bsz, np.nan)
@@ -406,11 +469,12 @@ def simulate(
         state, batch.n_pursuers, batch.target, batch.sched_t, batch.sched_v, batch.sched_n,
         batch.obs_pos, batch.obs_vel, batch.obs_radius, batch.params, n_steps, int(record_every),
         rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
+        tol, encircle_t,
     )  # fmt: skip
     t = np.arange(n_rec) * record_every * sim.dt
     result = Result(
         t, rec_state, rec_cmd, rec_tau, state, np.sqrt(mins), mins_t, contact_t, status,
-        fail_robot, fail_t, batch,
+        fail_robot, fail_t, batch, encircle_t, tuple(float(x) for x in tol),
     )  # fmt: skip
     if check:
         result.check()

@@ -82,6 +82,9 @@ def game_metrics(result, b: int = 0) -> dict:
     for key, col in (("pursuer_pursuer", 0), ("pursuer_evader", 1), ("pursuer_obstacle", 2)):
         out[f"collision_{key}"] = bool(np.isfinite(result.contact_t[b, col]))
     out["collision"] = bool(np.any(np.isfinite(result.contact_t[b])))
+    out["encircled"] = bool(np.isfinite(result.encircle_t[b]))
+    out["time_to_encircle_s"] = _opt(result.encircle_t[b])
+    out["encircle_tolerance_m"] = list(result.encircle_tolerance)
     if n_p:
         from .esc import formation_equilibrium
         from .params import unpack_esc

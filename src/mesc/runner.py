@@ -39,17 +39,24 @@ def run_to_folder(
     seed: int | None = None,
     animate: bool = False,
     progress: Callable[[str], None] | None = None,
+    settings: dict | None = None,
 ) -> dict:
     """Run one game and write ``metrics.json``, ``trajectory.nc``, ``scenario.toml``, figures.
 
     ``scenario.toml`` is the concrete game that ran (random draws filled in), so
-    ``mesc run DIR/scenario.toml`` repeats it exactly.  With ``animate`` an
+    ``mesc run DIR/scenario.toml`` repeats it exactly.  ``settings`` overrides parameters
+    (``{"controller.k_at": 0.0005}``), as a sweep's grid does.  With ``animate`` an
     ``animation.gif`` is added.  Nothing is left behind if the run fails.
     """
     import matplotlib.pyplot as plt
 
     say = progress or (lambda msg: None)
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if settings:
+        from .sweep import apply_setting
+
+        for key, value in settings.items():
+            sc = apply_setting(sc, key, value)
     game = sc.realize(seed)
     say(f"running {describe(game)}")
     result = simulate(game)

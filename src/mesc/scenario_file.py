@@ -40,6 +40,7 @@ _TOP = {
     "evaders",
     "obstacles",
     "random",
+    "sweep",
 }
 _SIM = {f.name for f in fields(SimulationParams)} | {"seed"}
 _ROBOT = {f.name for f in fields(RobotParams)}
@@ -153,6 +154,10 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
     """Build a validated :class:`Scenario` from a parsed TOML document."""
     ctx = _Ctx(source)
     ctx.keys(doc, _TOP, "")
+    if "sweep" in doc:  # read by `mesc sweep`; its structure is checked here
+        from .sweep import parse_sweep_table
+
+        parse_sweep_table(doc["sweep"], source)
     name = ctx.text(doc.get("name", Path(source).stem), "name")
     kind = ctx.text(doc.get("kind", "game"), "kind")
     description = ctx.text(doc.get("description", ""), "description")

@@ -1,0 +1,74 @@
+"""`mesc bench`: scenario-steps per second of the compiled engine and the plain-Python loop.
+
+The game is the paper's pursuit-evasion game (3 pursuers, 1 evader, 10 obstacles, T = 5 ms,
+full model), drawn from the shipped ``PEG_random`` scenario.  Both engines run in this
+process, one after the other, so the ratio is measured under the same machine load.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+
+def run_bench(
+    games: int = 2000, steps: int = 4000, reference_steps: int = 1000, repeats: int = 3
+) -> dict:
+    """Measure both engines; return rates (scenario-steps/s), ratio and settings."""
+    import numba
+
+    from .engine import simulate
+    from .reference import run_reference
+    from .scenario_file import shipped
+    from .world import Batch
+
+    base = shipped("PEG_random")
+    dt = base.simulation.dt
+    sc = base.replace(simulation=base.simulation.replace(duration=steps * dt, record_every=0))
+    batch = Batch.from_scenarios([sc.realize(i) for i in range(games)])
+    t0 = time.perf_counter()
+    simulate(batch, check=False)  # compile (or load the cache) and warm up
+    warm = time.perf_counter() - t0
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        simulate(batch, check=False)
+        best = min(best, time.perf_counter() - t0)
+    engine_rate = games * steps / best
+    ref_game = base.realize(0).replace(
+        simulation=base.simulation.replace(duration=reference_steps * dt)
+    )
+    best_ref = float("inf")
+    for _ in range(max(1, repeats - 1)):
+        t0 = time.perf_counter()
+        run_reference(ref_game, reference_steps)
+        best_ref = min(best_ref, time.perf_counter() - t0)
+    ref_rate = reference_steps / best_ref
+    return {
+        "game": "PEG_random (3 pursuers, 1 evader, 10 obstacles, dt 5 ms, full model)",
+        "engine_scenario_steps_per_s": engine_rate,
+        "reference_scenario_steps_per_s": ref_rate,
+        "ratio": engine_rate / ref_rate,
+        "engine_games": games,
+        "engine_steps": steps,
+        "reference_steps": reference_steps,
+        "first_call_s": warm,
+        "threads": numba.get_num_threads(),
+        "cpus": os.cpu_count(),
+    }
+
+
+def format_bench(r: dict) -> str:
+    """The benchmark as a small table."""
+    return "\n".join(
+        [
+            f"game: {r['game']}",
+            f"threads: {r['threads']} (cpus: {r['cpus']})",
+            "| engine | scenario-steps/s | measured on |",
+            "|---|---|---|",
+            f"| compiled batch (numba) | {r['engine_scenario_steps_per_s'] / 1e6:.2f} M | {r['engine_games']} games x {r['engine_steps']} steps, best of 3 |",
+            f"| plain-Python loop (mesc.reference) | {r['reference_scenario_steps_per_s'] / 1e3:.2f} k | 1 game x {r['reference_steps']} steps |",
+            f"| ratio | {r['ratio']:.0f}x | same process, same run |",
+            f"first call (compile or cache load, plus one run): {r['first_call_s']:.1f} s",
+        ]
+    )

@@ -1,0 +1,170 @@
+"""`mesc summarize`: success rates with confidence intervals, distance quantiles, figures."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+RATES = ("collision_free", "encircled", "success", "diverged")
+DISTANCES = (
+    "min_pursuer_pursuer_m",
+    "min_pursuer_evader_m",
+    "min_pursuer_obstacle_m",
+    "time_to_encircle_s",
+)
+QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (95 % by default)."""
+    if n == 0:
+        return math.nan, math.nan
+    p = successes / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summarize_table(df, group_by: list[str] | None = None) -> list[dict]:
+    """One summary per group (all rows when there is no group key).
+
+    Each summary: ``games``, per rate ``{"rate", "ci95": [lo, hi], "count"}``, per distance
+    the quantiles ``QUANTILES`` over the games where it is defined, and the group's values.
+    """
+    groups = [((), df)] if not group_by else list(df.groupby(group_by, sort=True))
+    out = []
+    for key, g in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        s: dict = {
+            "group": dict(
+                zip(
+                    group_by or [],
+                    [k.item() if hasattr(k, "item") else k for k in key],
+                    strict=True,
+                )
+            ),
+            "games": int(len(g)),
+        }
+        for r in RATES:
+            if r in g:
+                k = int(g[r].sum())
+                lo, hi = wilson_interval(k, len(g))
+                s[r] = {"rate": k / len(g) if len(g) else math.nan, "ci95": [lo, hi], "count": k}
+        for d in DISTANCES:
+            if d in g:
+                vals = g[d].to_numpy(dtype=float)
+                vals = vals[np.isfinite(vals)]
+                s[d] = {
+                    f"q{int(q * 100):02d}": (float(np.quantile(vals, q)) if vals.size else None)
+                    for q in QUANTILES
+                }
+                s[d]["n"] = int(vals.size)
+        out.append(s)
+    return out
+
+
+def format_summary(summaries: list[dict]) -> str:
+    """Plain-text tables of :func:`summarize_table` output."""
+    lines = []
+    for s in summaries:
+        head = ", ".join(f"{k} = {v}" for k, v in s["group"].items()) or "all games"
+        lines.append(f"## {head}  ({s['games']} games)")
+        lines.append("| rate | value | 95 % CI |")
+        lines.append("|---|---|---|")
+        for r in RATES:
+            if r in s:
+                lo, hi = s[r]["ci95"]
+                lines.append(
+                    f"| {r} | {100 * s[r]['rate']:.1f} % ({s[r]['count']}) | {100 * lo:.1f} - {100 * hi:.1f} % |"
+                )
+        lines.append("")
+        lines.append("| quantity | min | 5 % | 25 % | median | 75 % | 95 % | max | n |")
+        lines.append("|---|---|---|---|---|---|---|---|---|")
+        for d in DISTANCES:
+            if d in s:
+                q = s[d]
+                cells = " | ".join(
+                    "–" if q[f"q{int(x * 100):02d}"] is None else f"{q[f'q{int(x * 100):02d}']:.3f}"
+                    for x in QUANTILES
+                )
+                lines.append(f"| {d} | {cells} | {q['n']} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def summary_figures(df, group_by: list[str] | None, folder: Path) -> list[str]:
+    """Histogram and ECDF of the minimum distances (one curve per group); PNG names."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    names = []
+    groups = (
+        [("all", df)]
+        if not group_by
+        else [
+            (
+                ", ".join(
+                    f"{k}={v}"
+                    for k, v in zip(
+                        group_by, key if isinstance(key, tuple) else (key,), strict=True
+                    )
+                ),
+                g,
+            )
+            for key, g in df.groupby(group_by, sort=True)
+        ]
+    )
+    for d in DISTANCES[:3]:
+        if d not in df or not np.isfinite(df[d].to_numpy(dtype=float)).any():
+            continue
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+        for label, g in groups:
+            vals = np.sort(g[d].to_numpy(dtype=float))
+            vals = vals[np.isfinite(vals)]
+            if not vals.size:
+                continue
+            ax1.hist(vals, bins=40, alpha=0.5, label=label)
+            ax2.step(vals, np.arange(1, vals.size + 1) / vals.size, where="post", label=label)
+        for ax in (ax1, ax2):
+            ax.set_xlabel(d.replace("_m", " (m)").replace("_", " "))
+            ax.grid(True, alpha=0.3)
+        ax1.set_ylabel("games")
+        ax2.set_ylabel("fraction of games")
+        ax1.set_title("histogram")
+        ax2.set_title("ECDF")
+        if len(groups) > 1:
+            ax2.legend(fontsize=7)
+        fig.tight_layout()
+        name = f"{d}.png"
+        fig.savefig(folder / name, dpi=100)
+        plt.close(fig)
+        names.append(name)
+    return names
+
+
+def summarize(out: str | Path, write: bool = True) -> tuple[list[dict], str]:
+    """Summarize a sweep folder; with ``write``, add ``summary/summary.json``, ``.md``, figures."""
+    from .sweep import MANIFEST, load_results
+
+    out = Path(out)
+    df = load_results(out)
+    manifest = json.loads((out / MANIFEST).read_text())
+    group_by = list(manifest.get("grid", {})) or None
+    summaries = summarize_table(df, group_by)
+    text = format_summary(summaries)
+    if write:
+        from ._output import atomic_folder
+
+        with atomic_folder(out / "summary") as tmp:
+            (tmp / "summary.json").write_text(json.dumps(summaries, indent=1) + "\n")
+            figs = summary_figures(df, group_by, tmp)
+            (tmp / "summary.md").write_text(
+                text + "\n" + "\n".join(f"![{f}]({f})" for f in figs) + "\n"
+            )
+    return summaries, text
