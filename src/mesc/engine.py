@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from ._trig import sincos
 from .autopilot import autopilot_torque_cs
 from .errors import ParameterError, SimulationDivergedError
 from .esc import esc_command, esc_gradient
@@ -58,7 +59,7 @@ from .world import Batch, Scenario
 MIN_PP, MIN_PE, MIN_PO = 0, 1, 2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _update_minima(st, n_p, n_r, obs, obs_r, n_o, body, t, mins, mins_t, contact_t):
     contact_pp = 4.0 * body * body
     for i in range(n_p):
@@ -94,7 +95,7 @@ def _update_minima(st, n_p, n_r, obs, obs_r, n_o, body, t, mins, mins_t, contact
                 contact_t[MIN_PO] = t
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
     """All pursuers within tolerance of delta_it from their evader and their nearest
     fellow pursuer within tolerance of delta_ij (squared distances, no square root)."""
@@ -119,7 +120,7 @@ def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _run_game(
     b, state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, p, n_steps,
     rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
@@ -189,8 +190,7 @@ def _run_game(
             cmd[i, 0], cmd[i, 1] = esc_command(gx, gy, vtx, vty, kesc, vmax)
         # 3. autopilot torques
         for r in range(n_r):
-            c = math.cos(st[r, 2])
-            s = math.sin(st[r, 2])
+            s, c = sincos(st[r, 2])
             cs[r, 0] = c
             cs[r, 1] = s
             if full:  # eq. (3) inverted: v = xdot cos th + ydot sin th
@@ -251,7 +251,7 @@ def _run_game(
         st[:, :] = nxt
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def _run_batch(
     state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params, n_steps,
     rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,

@@ -1,0 +1,234 @@
+"""Sweeps: chunking/worker independence, resume after a kill, Dask identity, summaries."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import mesc
+from mesc import cli
+from mesc.summary import summarize_table, wilson_interval
+from mesc.sweep import SweepSpec, game_seed, load_results, run_chunk, run_sweep
+
+
+def _spec(count=12, chunk=5, duration=4.0, **kw):
+    sc = mesc.shipped("PEG_random")
+    sc = sc.replace(simulation=sc.simulation.replace(duration=duration))
+    return SweepSpec(sc, count=count, seed=42, chunk_size=chunk, **kw)
+
+
+def _table(out):
+    return load_results(out).drop(columns=[]).reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def reference_table(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sw") / "ref"
+    run_sweep(_spec(chunk=12), out)
+    return _table(out)
+
+
+def test_rows_match_single_runs_of_their_seed(reference_table):
+    df = reference_table
+    assert list(df["row"]) == list(range(12))
+    for r in (0, 7):
+        seed = int(df.loc[r, "seed"])
+        assert seed == game_seed(42, r)
+        sc = mesc.shipped("PEG_random")
+        game = sc.replace(simulation=sc.simulation.replace(duration=4.0)).realize(seed)
+        m = mesc.simulate(game, record_every=0).metrics()
+        assert df.loc[r, "min_pursuer_pursuer_m"] == m["min_pursuer_pursuer_m"]
+        assert df.loc[r, "pursuer1_x0"] == game.pursuers[1].position[0]
+        assert df.loc[r, "final_pe_2_m"] == pytest.approx(m["final_pursuer_evader_m"][2], abs=0)
+
+
+def test_chunk_size_and_workers_do_not_change_results(reference_table, tmp_path):
+    run_sweep(_spec(chunk=5), tmp_path / "c5")
+    pd.testing.assert_frame_equal(_table(tmp_path / "c5"), reference_table)
+    run_sweep(_spec(chunk=4), tmp_path / "w2", workers=2)
+    pd.testing.assert_frame_equal(_table(tmp_path / "w2"), reference_table)
+
+
+def test_resume_after_kill_completes_without_loss_or_duplicates(reference_table, tmp_path):
+    spec = _spec(chunk=2, duration=4.0)
+    out = tmp_path / "killed"
+    manifest = json.dumps(spec.to_manifest())
+    # The child kills itself with SIGKILL (kill -9) once two chunks are on disk.
+    code = (
+        "import json, os, signal; from mesc.sweep import SweepSpec, run_sweep\n"
+        f"spec = SweepSpec.from_manifest(json.loads({manifest!r}))\n"
+        "def progress(done, total, elapsed):\n"
+        "    if done >= 4:\n"
+        "        os.kill(os.getpid(), signal.SIGKILL)\n"
+        f"run_sweep(spec, {str(out)!r}, progress=progress)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], timeout=300)
+    assert proc.returncode == -signal.SIGKILL
+    chunks = out / "chunks"
+    assert len(list(chunks.glob("chunk-*.parquet"))) == 2
+    # what a kill in the middle of a write leaves: a temporary file and a truncated chunk
+    (chunks / ".chunk-000002.parquet.tmp-999").write_bytes(b"partial")
+    (chunks / "chunk-000003.parquet").write_bytes(b"PAR1 truncated")
+    with pytest.raises(mesc.MescError):
+        run_sweep(spec, out)  # exists, no resume
+    run_sweep(spec, out, resume=True)
+    df = _table(out)
+    assert df["row"].is_unique and len(df) == 12
+    pd.testing.assert_frame_equal(df, reference_table)
+    assert not list(chunks.glob(".chunk-*"))
+
+
+def test_resume_refuses_another_sweep(tmp_path):
+    run_sweep(_spec(count=2, chunk=2), tmp_path / "a")
+    with pytest.raises(mesc.MescError, match="another sweep"):
+        run_sweep(_spec(count=3, chunk=2), tmp_path / "a", resume=True)
+
+
+def test_dask_local_cluster_gives_identical_table(reference_table, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True, dashboard_address=None
+    ) as cluster:
+        run_sweep(_spec(chunk=3), tmp_path / "dask", scheduler=cluster.scheduler_address)
+    pd.testing.assert_frame_equal(_table(tmp_path / "dask"), reference_table)
+
+
+def test_grid_sweep_records_values_and_uses_common_games(tmp_path):
+    spec = _spec(
+        count=3, chunk=4, grid={"controller.k_at": [0.0005, 0.0009], "robot.speed_limit": [2.5]}
+    )
+    run_sweep(spec, tmp_path / "g")
+    df = _table(tmp_path / "g")
+    assert len(df) == 6
+    assert sorted(set(df["controller.k_at"])) == [0.0005, 0.0009]
+    assert set(df["robot.speed_limit"]) == {2.5}
+    a, b = df[df["grid_point"] == 0], df[df["grid_point"] == 1]
+    assert list(a["seed"]) == list(b["seed"])  # same draws at every grid point
+    assert list(a["pursuer1_x0"]) == list(b["pursuer1_x0"])
+    assert not np.allclose(a["min_pursuer_evader_m"], b["min_pursuer_evader_m"])
+    # a row re-runs alone with `mesc run --seed --set`
+    row = df.iloc[4]
+    out = tmp_path / "one"
+    assert (
+        cli.main(
+            [
+                "run",
+                "PEG_random",
+                "--seed",
+                str(int(row["seed"])),
+                "--set",
+                f"controller.k_at={row['controller.k_at']}",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    full = json.loads((out / "metrics.json").read_text())
+    spec_full = _spec(
+        count=3, chunk=4, duration=200.0, grid={"controller.k_at": [row["controller.k_at"]]}
+    )
+    assert spec_full.game(int(row["game"]))[0] == mesc.load_scenario(out / "scenario.toml")
+    assert full["duration_s"] == 200.0
+
+
+def test_ranges_are_drawn_per_game_within_bounds(tmp_path):
+    spec = _spec(count=6, chunk=6, ranges={"controller.d_range": [6.0, 8.0]})
+    run_sweep(spec, tmp_path / "r")
+    df = _table(tmp_path / "r")
+    assert df["controller.d_range"].between(6.0, 8.0).all()
+    assert df["controller.d_range"].nunique() == 6
+
+
+def test_sweep_file_section_and_bad_keys(tmp_path):
+    text = (
+        mesc.dumps(mesc.shipped("PEG_random"))
+        + '\n[sweep]\ngrid = { "controller.k_at" = [0.0005, 0.0009] }\n'
+    )
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    from mesc.sweep import load_sweep_file
+
+    spec = load_sweep_file(path, count=2)
+    assert spec.grid == {"controller.k_at": [0.0005, 0.0009]} and spec.total == 4
+    path.write_text(text.replace("controller.k_at", "controller.k_atx"))
+    with pytest.raises(mesc.MescError, match="k_atx"):
+        load_sweep_file(path, count=2)
+
+
+def test_cli_sweep_and_summarize(tmp_path, capsys):
+    sc = mesc.shipped("PEG_random")
+    path = tmp_path / "short.toml"
+    mesc.dump_scenario(sc.replace(simulation=sc.simulation.replace(duration=3.0)), path)
+    out = tmp_path / "cli"
+    assert (
+        cli.main(
+            ["sweep", str(path), "--count", "4", "--out", str(out), "--chunk-size", "2", "--quiet"]
+        )
+        == 0
+    )
+    assert len(list((out / "chunks").glob("chunk-*.parquet"))) == 2
+    assert cli.main(["summarize", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "collision_free" in text and "min_pursuer_evader_m" in text
+    assert (out / "summary" / "summary.json").exists()
+    assert (out / "summary" / "min_pursuer_pursuer_m.png").exists()
+
+
+def test_bad_count_is_exit_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["sweep", "PEG_random", "--count", "0", "--out", str(tmp_path / "x")])
+    assert exc.value.code == 2
+    assert "--count" in capsys.readouterr().err
+
+
+def test_run_chunk_is_parquet_of_its_rows():
+    import io
+
+    import pyarrow.parquet as pq
+
+    spec = _spec(count=5, chunk=2)
+    table = pq.read_table(io.BytesIO(run_chunk(spec.to_manifest(), 2)))
+    assert table.column("row").to_pylist() == [4]
+
+
+def test_wilson_interval_hand_checked():
+    lo, hi = wilson_interval(8, 10)
+    assert lo == pytest.approx(0.4901625, abs=1e-6) and hi == pytest.approx(0.9433178, abs=1e-6)
+    assert wilson_interval(0, 10)[0] == 0.0
+    assert wilson_interval(10, 10)[1] == pytest.approx(1.0, abs=1e-12)
+    assert wilson_interval(10, 10)[0] == pytest.approx(0.7224672, abs=1e-6)
+
+
+def test_summary_statistics_on_a_hand_checkable_table():
+    df = pd.DataFrame(
+        {
+            "collision_free": [True, True, False, True, False, True],
+            "encircled": [True, False, True, True, True, True],
+            "success": [True, False, False, True, False, True],
+            "diverged": [False] * 6,
+            "min_pursuer_pursuer_m": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            "min_pursuer_evader_m": [0.5, 0.5, 0.5, 0.5, 0.5, 0.5],
+            "time_to_encircle_s": [10.0, np.nan, 30.0, 40.0, 50.0, 60.0],
+            "controller.k_at": [1, 1, 1, 2, 2, 2],
+        }
+    )
+    (s,) = summarize_table(df)
+    assert s["games"] == 6
+    assert s["collision_free"]["rate"] == pytest.approx(4 / 6)
+    assert s["success"]["count"] == 3
+    assert s["min_pursuer_pursuer_m"]["q50"] == pytest.approx(3.5)
+    assert s["min_pursuer_pursuer_m"]["q00"] == 1.0 and s["min_pursuer_pursuer_m"]["q100"] == 6.0
+    assert s["time_to_encircle_s"]["n"] == 5 and s["time_to_encircle_s"]["q50"] == 40.0
+    g1, g2 = summarize_table(df, ["controller.k_at"])
+    assert g1["group"] == {"controller.k_at": 1} and g1["collision_free"]["rate"] == pytest.approx(
+        2 / 3
+    )
+    assert g2["encircled"]["rate"] == 1.0
