@@ -121,6 +121,80 @@ def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _torques(st, cmd, tau, cs, p):
+    """Step 3 of the loop: every robot's autopilot torques for its held command.
+
+    Writes ``tau`` (R, 2) and the headings' ``(cos, sin)`` into ``cs`` (R, 2).
+    """
+    full = p[P_MODEL_FULL] > 0.5
+    for r in range(st.shape[0]):
+        s, c = sincos(st[r, 2])
+        cs[r, 0] = c
+        cs[r, 1] = s
+        if full:  # eq. (3) inverted: v = xdot cos th + ydot sin th
+            v = st[r, 3] * c + st[r, 4] * s
+            w = st[r, 5]
+        else:
+            v = st[r, 3]
+            w = st[r, 4]
+        tau[r, 0], tau[r, 1] = autopilot_torque_cs(
+            st[r, 0], st[r, 1], c, s, v, w, cmd[r, 0], cmd[r, 1],
+            p[P_K1], p[P_K2], p[P_K3], p[P_K4], p[P_KWAY], p[P_DT], p[P_WMAX],
+            p[P_MASS], p[P_A], p[P_INERTIA], p[P_WHEEL_R], p[P_HALF_W],
+        )  # fmt: skip
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _integrate(st, tau, cs, nxt, p):
+    """Step 4 of the loop: integrate every robot over one sample with its torque held.
+
+    All robots are integrated into ``nxt`` first and checked; only if none diverged is the
+    step committed to ``st``, so a failed game keeps one consistent instant.  Returns the
+    index of the first robot that diverged (non-finite, or speed / turn rate above the
+    ``divergence_*`` bounds), or -1.
+    """
+    full = p[P_MODEL_FULL] > 0.5
+    euler = p[P_EULER] > 0.5
+    dt = p[P_DT]
+    m, a, inertia, wr, hw = p[P_MASS], p[P_A], p[P_INERTIA], p[P_WHEEL_R], p[P_HALF_W]
+    inv_j = 1.0 / (inertia + m * a * a)
+    inv_r = 1.0 / wr
+    div2 = p[P_DIV_SPEED] * p[P_DIV_SPEED]
+    divw2 = p[P_DIV_TURN] * p[P_DIV_TURN]
+    n_r = st.shape[0]
+    for r in range(n_r):
+        if euler:
+            s0, s1, s2, s3, s4, s5 = euler_step(
+                st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5],
+                tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
+            )  # fmt: skip
+        else:
+            s0, s1, s2, s3, s4, s5 = rk4_step_cs(
+                st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5], cs[r, 0],
+                cs[r, 1], tau[r, 0], tau[r, 1], dt, m, a, inv_j, inv_r, hw, full,
+            )  # fmt: skip
+        nxt[r, 0] = s0
+        nxt[r, 1] = s1
+        nxt[r, 2] = s2
+        nxt[r, 3] = s3
+        nxt[r, 4] = s4
+        nxt[r, 5] = s5
+    for r in range(n_r):
+        if full:
+            sp2 = nxt[r, 3] * nxt[r, 3] + nxt[r, 4] * nxt[r, 4]
+            w2 = nxt[r, 5] * nxt[r, 5]
+        else:
+            sp2 = nxt[r, 3] * nxt[r, 3]
+            w2 = nxt[r, 4] * nxt[r, 4]
+        # NaN fails every comparison, so "ok" is written to be False for NaN.
+        ok = sp2 <= div2 and w2 <= divw2 and math.isfinite(nxt[r, 0] + nxt[r, 1] + nxt[r, 2])
+        if not ok:
+            return r
+    st[:, :] = nxt
+    return -1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _run_game(
     b, state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, p, n_steps,
     rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
@@ -138,12 +212,9 @@ def _run_game(
     seg = np.zeros(n_e, dtype=np.int64)
     dt = p[P_DT]
     full = p[P_MODEL_FULL] > 0.5
-    euler = p[P_EULER] > 0.5
     measured = p[P_TV_MEASURED] > 0.5
-    m, a, inertia, wr, hw = p[P_MASS], p[P_A], p[P_INERTIA], p[P_WHEEL_R], p[P_HALF_W]
-    k1, k2, k3, k4, kway = p[P_K1], p[P_K2], p[P_K3], p[P_K4], p[P_KWAY]
-    kesc, vmax, wmax = p[P_KESC], p[P_VMAX], p[P_WMAX]
-    div2 = p[P_DIV_SPEED] * p[P_DIV_SPEED]
+    kesc, vmax = p[P_KESC], p[P_VMAX]
+    a = p[P_A]
     pe_lo = max(p[P_DIT] - enc_tol[0], 0.0)
     pe_hi = p[P_DIT] + enc_tol[0]
     pp_lo = max(p[P_DIJ] - enc_tol[1], 0.0)
@@ -151,9 +222,6 @@ def _run_game(
     pe_lo2, pe_hi2, pp_lo2, pp_hi2 = pe_lo * pe_lo, pe_hi * pe_hi, pp_lo * pp_lo, pp_hi * pp_hi
     tgt = target[b]
     last_out = -1.0
-    inv_j = 1.0 / (inertia + m * a * a)
-    inv_r = 1.0 / wr
-    divw2 = p[P_DIV_TURN] * p[P_DIV_TURN]
     body = p[P_BODY_R]
     for k in range(n_steps + 1):
         t = k * dt
@@ -189,20 +257,7 @@ def _run_game(
             gx, gy = esc_gradient(i, st, n_p, st[ti, 0], st[ti, 1], obs, n_o, p)
             cmd[i, 0], cmd[i, 1] = esc_command(gx, gy, vtx, vty, kesc, vmax)
         # 3. autopilot torques
-        for r in range(n_r):
-            s, c = sincos(st[r, 2])
-            cs[r, 0] = c
-            cs[r, 1] = s
-            if full:  # eq. (3) inverted: v = xdot cos th + ydot sin th
-                v = st[r, 3] * c + st[r, 4] * s
-                w = st[r, 5]
-            else:
-                v = st[r, 3]
-                w = st[r, 4]
-            tau[r, 0], tau[r, 1] = autopilot_torque_cs(
-                st[r, 0], st[r, 1], c, s, v, w, cmd[r, 0], cmd[r, 1],
-                k1, k2, k3, k4, kway, dt, wmax, m, a, inertia, wr, hw,
-            )  # fmt: skip
+        _torques(st, cmd, tau, cs, p)
         if rec_every > 0 and k % rec_every == 0:
             kk = k // rec_every
             rec_state[b, kk] = st
@@ -210,45 +265,18 @@ def _run_game(
             rec_tau[b, kk] = tau
         if k == n_steps:
             break
-        # 4. plant, torque held over the sample; all robots first, then the check, so that
-        # a failed game's final state is one instant (t_k) for every robot
-        for r in range(n_r):
-            if euler:
-                s0, s1, s2, s3, s4, s5 = euler_step(
-                    st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5],
-                    tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
-                )  # fmt: skip
-            else:
-                s0, s1, s2, s3, s4, s5 = rk4_step_cs(
-                    st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5], cs[r, 0],
-                    cs[r, 1], tau[r, 0], tau[r, 1], dt, m, a, inv_j, inv_r, hw, full,
-                )  # fmt: skip
-            nxt[r, 0] = s0
-            nxt[r, 1] = s1
-            nxt[r, 2] = s2
-            nxt[r, 3] = s3
-            nxt[r, 4] = s4
-            nxt[r, 5] = s5
-        for r in range(n_r):
-            if full:
-                sp2 = nxt[r, 3] * nxt[r, 3] + nxt[r, 4] * nxt[r, 4]
-                w2 = nxt[r, 5] * nxt[r, 5]
-            else:
-                sp2 = nxt[r, 3] * nxt[r, 3]
-                w2 = nxt[r, 4] * nxt[r, 4]
-            # NaN fails every comparison, so "ok" is written to be False for NaN.
-            ok = sp2 <= div2 and w2 <= divw2 and math.isfinite(nxt[r, 0] + nxt[r, 1] + nxt[r, 2])
-            if not ok:
-                status[b] = 1
-                fail_robot[b] = r
-                fail_t[b] = (k + 1) * dt
-                if rec_every > 0:  # samples never reached are NaN, not zeros
-                    for kk in range(k // rec_every + 1, rec_state.shape[1]):
-                        rec_state[b, kk] = np.nan
-                        rec_cmd[b, kk] = np.nan
-                        rec_tau[b, kk] = np.nan
-                return
-        st[:, :] = nxt
+        # 4. plant, torque held over the sample
+        bad = _integrate(st, tau, cs, nxt, p)
+        if bad >= 0:
+            status[b] = 1
+            fail_robot[b] = bad
+            fail_t[b] = (k + 1) * dt
+            if rec_every > 0:  # samples never reached are NaN, not zeros
+                for kk in range(k // rec_every + 1, rec_state.shape[1]):
+                    rec_state[b, kk] = np.nan
+                    rec_cmd[b, kk] = np.nan
+                    rec_tau[b, kk] = np.nan
+            return
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
