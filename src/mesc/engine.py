@@ -26,7 +26,7 @@ from numba import njit, prange
 from ._trig import sincos
 from .autopilot import autopilot_torque_cs
 from .errors import ParameterError, SimulationDivergedError
-from .esc import esc_command, esc_gradient
+from .esc import clip_speed, esc_command, esc_gradient
 from .integrate import euler_step, rk4_step_cs
 from .params import (
     P_A,
@@ -237,15 +237,9 @@ def _run_game(
         for e in range(n_e):
             while seg[e] + 1 < sched_n[b, e] and sched_t[b, e, seg[e] + 1] <= t + 1e-9 * dt:
                 seg[e] += 1
-            vx = sched_v[b, e, seg[e], 0]
-            vy = sched_v[b, e, seg[e], 1]
-            sp2 = vx * vx + vy * vy
-            if sp2 > vmax * vmax:
-                sc = vmax / math.sqrt(sp2)
-                vx *= sc
-                vy *= sc
-            cmd[n_p + e, 0] = vx
-            cmd[n_p + e, 1] = vy
+            cmd[n_p + e, 0], cmd[n_p + e, 1] = clip_speed(
+                sched_v[b, e, seg[e], 0], sched_v[b, e, seg[e], 1], vmax
+            )
         # 2. pursuer commands from the ESC, eq. (29)-(31)
         for i in range(n_p):
             ti = n_p + target[b, i]

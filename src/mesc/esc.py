@@ -102,20 +102,31 @@ def esc_gradient(i, pos, n_pursuers, tx, ty, obs, n_obs, p):
 
 
 @kernel
-def esc_command(gx, gy, vtx, vty, k, speed_limit):
-    """Control law of eq. (29), ``u^i = x_t_dot - k grad_i J``, clipped to ``speed_limit``.
+def clip_speed(vx, vy, speed_limit):
+    """Scale a velocity command down to ``speed_limit`` (m/s), keeping its direction.
 
-    The clip keeps the direction and scales the magnitude down to ``speed_limit`` (m/s);
-    it is the stability measure of docs/interpretation.md (``inf`` disables it).
+    The robot speed limit, the stability measure of docs/interpretation.md (``inf``
+    disables it); applied to every command handed to an autopilot.
     """
-    ux = vtx - k * gx
-    uy = vty - k * gy
-    sp2 = ux * ux + uy * uy
+    sp2 = vx * vx + vy * vy
     if sp2 > speed_limit * speed_limit:
         scale = speed_limit / math.sqrt(sp2)
-        ux *= scale
-        uy *= scale
-    return ux, uy
+        vx *= scale
+        vy *= scale
+    return vx, vy
+
+
+@kernel
+def esc_law(gx, gy, vtx, vty, k):
+    """Control law of eq. (29): ``u^i = x_t_dot - k grad_i J`` (m/s), before the speed limit."""
+    return vtx - k * gx, vty - k * gy
+
+
+@kernel
+def esc_command(gx, gy, vtx, vty, k, speed_limit):
+    """Eq. (29) clipped to the robot speed limit (:func:`esc_law` then :func:`clip_speed`)."""
+    ux, uy = esc_law(gx, gy, vtx, vty, k)
+    return clip_speed(ux, uy, speed_limit)
 
 
 # ---------------------------------------------------------------- NumPy-level API
