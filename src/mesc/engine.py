@@ -27,6 +27,7 @@ from ._trig import sincos
 from .autopilot import autopilot_torque_cs
 from .errors import ParameterError, SimulationDivergedError
 from .esc import clip_speed, esc_command, esc_gradient
+from .evaders import evader_command
 from .integrate import euler_step, rk4_step_cs
 from .params import (
     P_A,
@@ -47,12 +48,14 @@ from .params import (
     P_KWAY,
     P_MASS,
     P_MODEL_FULL,
+    P_ROBUST,
     P_TV_MEASURED,
     P_VMAX,
     P_WHEEL_R,
     P_WMAX,
 )
 from .robot import earth_velocity, to_native
+from .robust import robust_command
 from .world import Batch, Scenario
 
 #: Online metric columns of ``Result.minima`` / ``Result.minima_t``.
@@ -196,7 +199,8 @@ def _integrate(st, tau, cs, nxt, p):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _run_game(
-    b, state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, p, n_steps,
+    b, state, n_p, target, ev_kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos,
+    obs_vel, obs_r, p, n_steps,
     rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
     enc_tol, encircle_t,
 ):  # fmt: skip
@@ -210,9 +214,11 @@ def _run_game(
     cs = np.zeros((n_r, 2))
     obs = np.zeros((n_o, 2))
     seg = np.zeros(n_e, dtype=np.int64)
+    wp_idx = np.zeros(n_e, dtype=np.int64)
     dt = p[P_DT]
     full = p[P_MODEL_FULL] > 0.5
     measured = p[P_TV_MEASURED] > 0.5
+    robust = p[P_ROBUST] > 0.5
     kesc, vmax = p[P_KESC], p[P_VMAX]
     a = p[P_A]
     pe_lo = max(p[P_DIT] - enc_tol[0], 0.0)
@@ -233,13 +239,15 @@ def _run_game(
             last_out = t
         # encircled from the sample after the last one outside the tolerances, to the end
         encircle_t[b] = (last_out + dt if last_out >= 0.0 else 0.0) if last_out < t else math.nan
-        # 1. evader commands from their schedules
+        # 1. evader commands: schedules and strategies (mesc.evaders)
         for e in range(n_e):
             while seg[e] + 1 < sched_n[b, e] and sched_t[b, e, seg[e] + 1] <= t + 1e-9 * dt:
                 seg[e] += 1
-            cmd[n_p + e, 0], cmd[n_p + e, 1] = clip_speed(
-                sched_v[b, e, seg[e], 0], sched_v[b, e, seg[e], 1], vmax
-            )
+            vx, vy = evader_command(
+                ev_kind[b, e], ev_par[b, e], wps[b, e], wps_n[b, e], wp_idx[e : e + 1],
+                n_p + e, st, n_p, sched_v[b, e, seg[e], 0], sched_v[b, e, seg[e], 1],
+            )  # fmt: skip
+            cmd[n_p + e, 0], cmd[n_p + e, 1] = clip_speed(vx, vy, vmax)
         # 2. pursuer commands from the ESC, eq. (29)-(31)
         for i in range(n_p):
             ti = n_p + target[b, i]
@@ -248,8 +256,12 @@ def _run_game(
             else:
                 vtx = cmd[ti, 0]
                 vty = cmd[ti, 1]
-            gx, gy = esc_gradient(i, st, n_p, st[ti, 0], st[ti, 1], obs, n_o, p)
-            cmd[i, 0], cmd[i, 1] = esc_command(gx, gy, vtx, vty, kesc, vmax)
+            if robust:
+                ux, uy = robust_command(i, st, n_p, ti, vtx, vty, obs, obs_r[b], n_o, p)
+                cmd[i, 0], cmd[i, 1] = clip_speed(ux, uy, vmax)
+            else:
+                gx, gy = esc_gradient(i, st, n_p, st[ti, 0], st[ti, 1], obs, n_o, p)
+                cmd[i, 0], cmd[i, 1] = esc_command(gx, gy, vtx, vty, kesc, vmax)
         # 3. autopilot torques
         _torques(st, cmd, tau, cs, p)
         if rec_every > 0 and k % rec_every == 0:
@@ -275,13 +287,15 @@ def _run_game(
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def _run_batch(
-    state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params, n_steps,
+    state, n_p, target, ev_kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos, obs_vel,
+    obs_r, params, n_steps,
     rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
     enc_tol, encircle_t,
 ):  # fmt: skip
     for b in prange(state.shape[0]):
         _run_game(
-            b, state, n_p, target, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params[b],
+            b, state, n_p, target, ev_kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos,
+            obs_vel, obs_r, params[b],
             n_steps, rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status,
             fail_robot, fail_t, enc_tol, encircle_t,
         )  # fmt: skip
@@ -488,7 +502,8 @@ def simulate(
     fail_robot = np.full(bsz, -1, dtype=np.int64)
     fail_t = np.full(bsz, np.nan)
     _run_batch(
-        state, batch.n_pursuers, batch.target, batch.sched_t, batch.sched_v, batch.sched_n,
+        state, batch.n_pursuers, batch.target, batch.evader_kind, batch.evader_par, batch.waypoints,
+        batch.waypoints_n, batch.sched_t, batch.sched_v, batch.sched_n,
         batch.obs_pos, batch.obs_vel, batch.obs_radius, batch.params, n_steps, int(record_every),
         rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
         tol, encircle_t,

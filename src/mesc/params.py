@@ -24,11 +24,12 @@ P_MASS, P_A, P_INERTIA, P_WHEEL_R, P_HALF_W, P_BODY_R, P_VMAX = range(7)
 P_K1, P_K2, P_K3, P_K4, P_KWAY = range(7, 12)
 P_ESC_MOD, P_KAT, P_KAA, P_KAO, P_DIT, P_DIJ, P_DIK, P_KESC, P_DRANGE, P_ROBS = range(12, 22)
 P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX, P_EULER, P_DIV_TURN = range(22, 29)
-N_PARAMS = 29
+P_GATE_W, P_ATT_LIM, P_BAR_K, P_BAR_R, P_SWIRL, P_ROBUST = range(29, 35)
+N_PARAMS = 35
 
 MODELS = ("full", "reduced")
 INTEGRATORS = ("rk4", "euler")
-ESC_KINDS = ("standard", "modified")
+ESC_KINDS = ("standard", "modified", "robust")
 TARGET_VELOCITY = ("command", "measured")
 
 
@@ -150,6 +151,10 @@ class EscParams(_Params):
         What ``x_t-dot`` of eq. (29) is: ``"command"`` (the evader's velocity as given by its
         motion, Tables IV/V list it as an ESC parameter) or ``"measured"`` (the evader's
         current earth-frame velocity).
+    gate_width, attraction_limit, barrier_gain, barrier_range, swirl : float
+        Used by ``kind = "robust"`` only (:mod:`mesc.robust`, not in the paper): width of the
+        smooth gates (m), limit of the target attraction (m/s), barrier gain (m^2/s) and
+        range (m), tangential share of the obstacle push.
     """
 
     kind: str = "modified"
@@ -163,9 +168,18 @@ class EscParams(_Params):
     d_range: float = 7.2
     r_obs: float = 7.55
     target_velocity: str = "command"
+    gate_width: float = 1.0
+    attraction_limit: float = 1.0
+    barrier_gain: float = 1.0
+    barrier_range: float = 2.0
+    swirl: float = 0.3
 
     def __post_init__(self) -> None:
         v.one_of("controller.kind", self.kind, ESC_KINDS)
+        for name in ("gate_width", "attraction_limit", "barrier_range"):
+            v.positive(f"controller.{name}", getattr(self, name))
+        v.non_negative("controller.barrier_gain", self.barrier_gain)
+        v.non_negative("controller.swirl", self.swirl)
         v.one_of("controller.target_velocity", self.target_velocity, TARGET_VELOCITY)
         for name in ("k_at", "k_aa", "k", "delta_it", "delta_ij", "delta_ik"):
             v.positive(f"controller.{name}", getattr(self, name))
@@ -264,7 +278,13 @@ def pack(
     p[P_K3] = autopilot.k3
     p[P_K4] = autopilot.k4
     p[P_KWAY] = autopilot.k_way
-    p[P_ESC_MOD] = 1.0 if esc.kind == "modified" else 0.0
+    p[P_ESC_MOD] = 0.0 if esc.kind == "standard" else 1.0
+    p[P_ROBUST] = 1.0 if esc.kind == "robust" else 0.0
+    p[P_GATE_W] = esc.gate_width
+    p[P_ATT_LIM] = esc.attraction_limit
+    p[P_BAR_K] = esc.barrier_gain
+    p[P_BAR_R] = esc.barrier_range
+    p[P_SWIRL] = esc.swirl
     p[P_KAT] = esc.k_at
     p[P_KAA] = esc.k_aa
     p[P_KAO] = esc.k_ao
@@ -273,7 +293,7 @@ def pack(
     p[P_DIK] = esc.delta_ik
     p[P_KESC] = esc.k
     # Squared ranges: the kernels compare squared distances (no square root per pair).
-    p[P_DRANGE] = esc.d_range**2 if esc.kind == "modified" else math.inf
+    p[P_DRANGE] = esc.d_range**2 if esc.kind != "standard" else math.inf
     p[P_ROBS] = esc.r_obs**2
     p[P_DT] = sim.dt
     p[P_DIV_SPEED] = sim.divergence_speed
@@ -288,7 +308,7 @@ def unpack_esc(p: np.ndarray) -> EscParams:
     """The :class:`EscParams` of a packed parameter vector (inverse of :func:`pack`)."""
     modified = p[P_ESC_MOD] > 0.5
     return EscParams(
-        kind="modified" if modified else "standard",
+        kind=("robust" if p[P_ROBUST] > 0.5 else "modified") if modified else "standard",
         k_at=float(p[P_KAT]),
         k_aa=float(p[P_KAA]),
         k_ao=float(p[P_KAO]),
@@ -299,4 +319,9 @@ def unpack_esc(p: np.ndarray) -> EscParams:
         d_range=float(math.sqrt(p[P_DRANGE])) if modified else 7.2,
         r_obs=float(math.sqrt(p[P_ROBS])),
         target_velocity="measured" if p[P_TV_MEASURED] > 0.5 else "command",
+        gate_width=float(p[P_GATE_W]),
+        attraction_limit=float(p[P_ATT_LIM]),
+        barrier_gain=float(p[P_BAR_K]),
+        barrier_range=float(p[P_BAR_R]),
+        swirl=float(p[P_SWIRL]),
     )

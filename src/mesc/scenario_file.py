@@ -24,10 +24,11 @@ from .world import Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule
 CONTROLLER_KINDS = {
     "esc": "standard",
     "mesc": "modified",
+    "robust": "robust",
     "standard": "standard",
     "modified": "modified",
 }
-_FILE_KIND = {"standard": "esc", "modified": "mesc"}
+_FILE_KIND = {"standard": "esc", "modified": "mesc", "robust": "robust"}
 
 _TOP = {
     "name",
@@ -48,7 +49,21 @@ _ESC = {f.name for f in fields(EscParams)}
 _AP = {f.name for f in fields(AutopilotParams)}
 _CONTROLLER = _ESC | _AP
 _PURSUER = {"position", "heading", "speed", "target"}
-_EVADER = {"position", "heading", "speed", "velocity", "schedule"}
+_EVADER = {
+    "position",
+    "heading",
+    "speed",
+    "velocity",
+    "schedule",
+    "waypoints",
+    "flee",
+    "random_walk",
+}
+_STRATEGY_KEYS = {
+    "waypoints": {"points", "speed", "reach", "loop"},
+    "flee": {"speed", "range", "gain"},
+    "random_walk": {"speed", "period", "turn"},
+}
 _OBSTACLE = {"position", "radius", "velocity"}
 _RANDOM = {f.name for f in fields(RandomSpec)}
 
@@ -143,6 +158,32 @@ def _schedule(ctx: _Ctx, value: Any, path: str) -> Schedule:
     return Schedule(tuple(times), tuple(vels))
 
 
+def _strategy(ctx: _Ctx, kind: str, table: Any, path: str):
+    from .evaders import Flee, RandomWalk, Waypoints
+
+    ctx.keys(table, _STRATEGY_KEYS[kind], path)
+    if "speed" not in table:
+        raise ctx.fail(f"{path}.speed", "is missing (m/s)")
+    kw: dict[str, Any] = {"speed": ctx.number(table["speed"], f"{path}.speed", positive=True)}
+    if kind == "waypoints":
+        pts = table.get("points")
+        if not isinstance(pts, list) or not pts:
+            raise ctx.fail(f"{path}.points", f"must be a non-empty list of [x, y], got {pts!r}")
+        kw["points"] = tuple(ctx.vec2(p, f"{path}.points[{k}]") for k, p in enumerate(pts))
+        if "reach" in table:
+            kw["reach"] = ctx.number(table["reach"], f"{path}.reach", positive=True)
+        if "loop" in table:
+            if not isinstance(table["loop"], bool):
+                raise ctx.fail(f"{path}.loop", f"must be true or false, got {table['loop']!r}")
+            kw["loop"] = table["loop"]
+        return Waypoints(**kw)
+    names = ("range", "gain") if kind == "flee" else ("period", "turn")
+    for n in names:
+        if n in table:
+            kw[n] = ctx.number(table[n], f"{path}.{n}", positive=True)
+    return Flee(**kw) if kind == "flee" else RandomWalk(**kw)
+
+
 def _array(ctx: _Ctx, doc: dict, key: str) -> list:
     value = doc.get(key, [])
     if not isinstance(value, list) or any(not isinstance(v, dict) for v in value):
@@ -179,7 +220,7 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
         if k not in CONTROLLER_KINDS:
             raise ctx.fail(
                 "controller.kind",
-                f"must be one of 'esc' (standard) or 'mesc' (modified), got {k!r}",
+                f"must be one of 'esc' (standard), 'mesc' (modified) or 'robust', got {k!r}",
             )
         ctl["kind"] = CONTROLLER_KINDS[k]
     esc = _params(
@@ -254,25 +295,42 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
         ctx.keys(e, _EVADER, path)
         if "position" not in e:
             raise ctx.fail(f"{path}.position", "is missing (give [x, y])")
-        if ("velocity" in e) == ("schedule" in e):
+        strategy = None
+        kinds = [k for k in _STRATEGY_KEYS if k in e]
+        if len(kinds) > 1:
+            raise ctx.fail(
+                path,
+                f"may have one strategy (waypoints, flee or random_walk), got {', '.join(kinds)}",
+            )
+        if kinds:
+            strategy = _strategy(ctx, kinds[0], e[kinds[0]], f"{path}.{kinds[0]}")
+        needs_motion = not kinds or kinds[0] == "flee"
+        if needs_motion and ("velocity" in e) == ("schedule" in e):
             raise ctx.fail(
                 path,
                 "must give exactly one of `velocity = [vx, vy]` or `schedule = [[t, vx, vy], ...]`",
             )
-        motion = (
-            Schedule.constant(ctx.vec2(e["velocity"], f"{path}.velocity"))
-            if "velocity" in e
-            else _schedule(ctx, e["schedule"], f"{path}.schedule")
-        )
+        if not needs_motion and ("velocity" in e or "schedule" in e):
+            raise ctx.fail(path, f"with `{kinds[0]}` takes no `velocity` or `schedule`")
+        if "velocity" in e:
+            motion = Schedule.constant(ctx.vec2(e["velocity"], f"{path}.velocity"))
+        elif "schedule" in e:
+            motion = _schedule(ctx, e["schedule"], f"{path}.schedule")
+        else:
+            motion = Schedule.constant((0.0, 0.0))
         heading = ctx.number(e["heading"], f"{path}.heading") if "heading" in e else None
-        evaders.append(
-            Evader(
-                ctx.vec2(e["position"], f"{path}.position"),
-                motion,
-                heading,
-                ctx.number(e.get("speed", 0.0), f"{path}.speed"),
+        try:
+            evaders.append(
+                Evader(
+                    ctx.vec2(e["position"], f"{path}.position"),
+                    motion,
+                    heading,
+                    ctx.number(e.get("speed", 0.0), f"{path}.speed"),
+                    strategy,
+                )
             )
-        )
+        except MescError as exc:
+            raise ScenarioError(f"{source}: {exc}") from None
     obstacles = []
     for k, o in enumerate(_array(ctx, doc, "obstacles")):
         path = f"obstacles[{k}]"
@@ -335,12 +393,21 @@ def to_document(sc: Scenario) -> dict:
     evs = []
     for e in sc.evaders:
         row: dict[str, Any] = {"position": list(e.position), "heading": e.heading, "speed": e.speed}
-        if len(e.motion.times) == 1 and e.motion.times[0] == 0.0:
-            row["velocity"] = list(e.motion.velocities[0])
-        else:
-            row["schedule"] = [
-                [t, *v] for t, v in zip(e.motion.times, e.motion.velocities, strict=True)
-            ]
+        kind = {"Waypoints": "waypoints", "Flee": "flee", "RandomWalk": "random_walk"}.get(
+            type(e.strategy).__name__
+        )
+        if kind is None or kind == "flee":
+            if len(e.motion.times) == 1 and e.motion.times[0] == 0.0:
+                row["velocity"] = list(e.motion.velocities[0])
+            else:
+                row["schedule"] = [
+                    [t, *v] for t, v in zip(e.motion.times, e.motion.velocities, strict=True)
+                ]
+        if kind is not None:
+            table = dict(e.strategy.__dict__)
+            if kind == "waypoints":
+                table["points"] = [list(p) for p in table["points"]]
+            row[kind] = table
         evs.append(row)
     doc["evaders"] = evs
     if sc.obstacles:
@@ -380,6 +447,8 @@ def _toml_value(v: Any) -> str:
         return json.dumps(v)  # JSON string escapes are valid TOML basic strings
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):  # an inline table
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 

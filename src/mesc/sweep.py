@@ -64,7 +64,9 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
         if name in _ESC:
             if name == "kind":
                 if value not in CONTROLLER_KINDS:
-                    raise ParameterError(f"`{key}` must be 'esc' or 'mesc', got {value!r}")
+                    raise ParameterError(
+                        f"`{key}` must be 'esc', 'mesc' or 'robust', got {value!r}"
+                    )
                 return sc.replace(controller=sc.controller.replace(kind=CONTROLLER_KINDS[value]))
             return sc.replace(
                 controller=sc.controller.replace(

@@ -9,7 +9,10 @@ array                   shape                 meaning
 ``pose``                ``(B, R, 5)``         ``(x, y, theta, v, omega)`` at t = 0;
                                               rows ``0..P-1`` pursuers, then evaders
 ``target``              ``(B, P)`` int        evader index each pursuer chases
-``evader_kind``         ``(B, E)`` int        0: piecewise-constant velocity schedule
+``evader_kind``         ``(B, E)`` int        0 schedule, 1 waypoints, 2 flee
+                                              (:mod:`mesc.evaders`)
+``evader_par``          ``(B, E, 3)``         strategy parameters
+``waypoints``           ``(B, E, W, 2)``      waypoints (m); ``waypoints_n`` in use
 ``sched_t``             ``(B, E, S)``         segment start times (s), ascending
 ``sched_v``             ``(B, E, S, 2)``      segment velocities (m/s)
 ``sched_n``             ``(B, E)`` int        segments in use
@@ -98,21 +101,37 @@ class Pursuer:
 
 @dataclass(frozen=True)
 class Evader:
-    """An evader robot: initial condition and its motion (a velocity schedule).
+    """An evader robot: initial condition, its motion (a velocity schedule) and strategy.
 
-    The evader is a robot of the same kind as the pursuers, driven by the same autopilot;
-    its motion gives the velocity command at each instant.
+    The evader is a robot of the same kind as the pursuers, driven by the same autopilot.
+    Without a ``strategy`` its motion gives the velocity command at each instant (the
+    paper's straight line, or a schedule like Table III); with one
+    (:class:`~mesc.evaders.Waypoints`, :class:`~mesc.evaders.Flee`,
+    :class:`~mesc.evaders.RandomWalk`) see :mod:`mesc.evaders` (``Flee`` cruises on the
+    motion; a random walk replaces the motion when the game is realized).
     """
 
     position: tuple[float, float]
-    motion: Schedule
+    motion: Schedule = field(default_factory=lambda: Schedule.constant((0.0, 0.0)))
     heading: float | None = None
     speed: float = 0.0
+    strategy: object | None = None
 
     def __post_init__(self) -> None:
+        from .evaders import Flee, RandomWalk, Waypoints
+
         object.__setattr__(self, "position", _vec2("position", self.position))
+        if self.strategy is not None and not isinstance(
+            self.strategy, (Waypoints, Flee, RandomWalk)
+        ):
+            raise ScenarioError(
+                f"`strategy` must be Waypoints, Flee or RandomWalk, got {self.strategy!r}"
+            )
         if self.heading is None:
             vx, vy = self.motion.velocities[0]
+            if isinstance(self.strategy, Waypoints):
+                vx = self.strategy.points[0][0] - self.position[0]
+                vy = self.strategy.points[0][1] - self.position[1]
             object.__setattr__(self, "heading", math.atan2(vy, vx) if (vx or vy) else 0.0)
         object.__setattr__(self, "heading", _real("heading", self.heading))
         object.__setattr__(self, "speed", _real("speed", self.speed))
@@ -277,7 +296,7 @@ class Scenario:
                 raise ScenarioError(
                     f"`random.pursuers` must index the {len(self.pursuers)} listed pursuers, got {bad[0]}"
                 )
-        else:
+        elif not any(type(e.strategy).__name__ == "RandomWalk" for e in self.evaders):
             self._check_overlaps()
 
     def _check_overlaps(self) -> None:
@@ -321,15 +340,28 @@ class Scenario:
     def realize(self, seed: int | None = None) -> Scenario:
         """The concrete game: draw what :attr:`random` asks for, from ``seed``.
 
-        ``seed`` defaults to :attr:`seed`. A scenario without a random section is returned
-        unchanged. The same seed always gives the same game.
+        ``seed`` defaults to :attr:`seed`. Evaders on a random walk get their schedule drawn
+        too. A scenario with nothing to draw is returned unchanged. The same seed always
+        gives the same game.
         """
-        if self.random is None:
+        from .evaders import RandomWalk
+
+        walkers = [j for j, e in enumerate(self.evaders) if isinstance(e.strategy, RandomWalk)]
+        if self.random is None and not walkers:
             return self
         seed = self.seed if seed is None else seed
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ScenarioError(f"`seed` must be a non-negative integer, got {seed!r}")
         rng = np.random.default_rng(int(seed))
+        evaders = list(self.evaders)
+        if walkers:
+            walk_rng = np.random.default_rng([int(seed), 2])  # a stream apart from the positions
+            for j in walkers:
+                e = evaders[j]
+                motion = e.strategy.schedule(e.heading, self.simulation.duration, walk_rng)
+                evaders[j] = Evader(e.position, motion, e.heading, e.speed, None)
+        if self.random is None:
+            return self.replace(evaders=tuple(evaders), seed=int(seed))
         spec = self.random
         body = self.robot.body_radius
         placed: list[tuple[tuple[float, float], float]] = []
@@ -379,6 +411,9 @@ class Batch:
     pose: np.ndarray
     target: np.ndarray
     evader_kind: np.ndarray
+    evader_par: np.ndarray
+    waypoints: np.ndarray
+    waypoints_n: np.ndarray
     sched_t: np.ndarray
     sched_v: np.ndarray
     sched_n: np.ndarray
@@ -426,6 +461,20 @@ class Batch:
         pose = np.zeros((bsz, n_p + n_e, 5))
         target = np.zeros((bsz, n_p), dtype=np.int64)
         kind = np.zeros((bsz, n_e), dtype=np.int64)
+        from .evaders import KIND_FLEE, KIND_WAYPOINTS, Flee, Waypoints
+
+        n_wp = max(
+            [
+                len(e.strategy.points)
+                for sc in scenarios
+                for e in sc.evaders
+                if isinstance(e.strategy, Waypoints)
+            ]
+            or [1]
+        )
+        ev_par = np.zeros((bsz, n_e, 3))
+        wps = np.zeros((bsz, n_e, n_wp, 2))
+        wps_n = np.zeros((bsz, n_e), dtype=np.int64)
         sched_t = np.full((bsz, n_e, n_seg), np.inf)
         sched_v = np.zeros((bsz, n_e, n_seg, 2))
         sched_n = np.zeros((bsz, n_e), dtype=np.int64)
@@ -445,12 +494,20 @@ class Batch:
                 sched_t[b, j, :s] = e.motion.times
                 sched_v[b, j, :s] = e.motion.velocities
                 sched_n[b, j] = s
+                if isinstance(e.strategy, Waypoints):
+                    kind[b, j] = KIND_WAYPOINTS
+                    ev_par[b, j] = (e.strategy.speed, e.strategy.reach, float(e.strategy.loop))
+                    wps[b, j, : len(e.strategy.points)] = e.strategy.points
+                    wps_n[b, j] = len(e.strategy.points)
+                elif isinstance(e.strategy, Flee):
+                    kind[b, j] = KIND_FLEE
+                    ev_par[b, j] = (e.strategy.speed, e.strategy.range**2, e.strategy.gain)
             for k, o in enumerate(sc.obstacles):
                 obs_pos[b, k] = o.position
                 obs_vel[b, k] = o.velocity
                 obs_r[b, k] = o.radius
             params[b] = pack(sc.robot, sc.autopilot, sc.controller, sc.simulation)
         return cls(
-            pose, target, kind, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params,
+            pose, target, kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params,
             n_p, first.simulation, first.robot, first.robot_names, list(scenarios),
         )  # fmt: skip
