@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._trig import sincos
+from .allocation import allocate_balanced
 from .autopilot import autopilot_torque_cs
 from .errors import ParameterError, SimulationDivergedError
 from .esc import clip_speed, esc_command, esc_gradient
@@ -31,6 +32,8 @@ from .evaders import evader_command
 from .integrate import euler_step, rk4_step_cs
 from .params import (
     P_A,
+    P_ALLOC_PERIOD,
+    P_ALLOC_RULE,
     P_BODY_R,
     P_DIJ,
     P_DIT,
@@ -99,27 +102,42 @@ def _update_minima(st, n_p, n_r, obs, obs_r, n_o, body, t, mins, mins_t, contact
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
-    """All pursuers within tolerance of delta_it from their evader and their nearest
-    fellow pursuer within tolerance of delta_ij (squared distances, no square root)."""
+def _group_encircled(st, n_p, group, e, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
+    """Encirclement test of evader ``e`` by its group: 1 if every pursuer chasing it is
+    within tolerance of delta_it from it and its nearest fellow of the group within
+    tolerance of delta_ij (squared distances, no square root); 0 if not; -1 if no pursuer
+    chases it."""
+    ti = n_p + e
+    members = 0
     for i in range(n_p):
-        ti = n_p + target[i]
+        if group[i] != e:
+            continue
+        members += 1
         dx = st[i, 0] - st[ti, 0]
         dy = st[i, 1] - st[ti, 1]
         d2 = dx * dx + dy * dy
         if d2 < pe_lo2 or d2 > pe_hi2:
+            return 0
+        near = math.inf
+        for j in range(n_p):
+            if j != i and group[j] == e:
+                dx = st[i, 0] - st[j, 0]
+                dy = st[i, 1] - st[j, 1]
+                d2 = dx * dx + dy * dy
+                if d2 < near:
+                    near = d2
+        if near < math.inf and (near < pp_lo2 or near > pp_hi2):
+            return 0
+    return 1 if members > 0 else -1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
+    """Every evader that is chased is encircled by its group (:func:`_group_encircled`)."""
+    n_e = st.shape[0] - n_p
+    for e in range(n_e):
+        if _group_encircled(st, n_p, target, e, pe_lo2, pe_hi2, pp_lo2, pp_hi2) == 0:
             return False
-        if n_p > 1:
-            near = math.inf
-            for j in range(n_p):
-                if j != i:
-                    dx = st[i, 0] - st[j, 0]
-                    dy = st[i, 1] - st[j, 1]
-                    d2 = dx * dx + dy * dy
-                    if d2 < near:
-                        near = d2
-            if near < pp_lo2 or near > pp_hi2:
-                return False
     return True
 
 
@@ -201,8 +219,8 @@ def _integrate(st, tau, cs, nxt, p):
 def _run_game(
     b, state, n_p, target, ev_kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos,
     obs_vel, obs_r, p, n_steps,
-    rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
-    enc_tol, encircle_t,
+    rec_every, rec_state, rec_cmd, rec_tau, rec_grp, mins, mins_t, contact_t, status, fail_robot,
+    fail_t, enc_tol, encircle_t, encircle_te, group_final,
 ):  # fmt: skip
     st = state[b]
     n_r = st.shape[0]
@@ -226,16 +244,32 @@ def _run_game(
     pp_lo = max(p[P_DIJ] - enc_tol[1], 0.0)
     pp_hi = p[P_DIJ] + enc_tol[1]
     pe_lo2, pe_hi2, pp_lo2, pp_hi2 = pe_lo * pe_lo, pe_hi * pe_hi, pp_lo * pp_lo, pp_hi * pp_hi
-    tgt = target[b]
+    grp = target[b].copy()
+    balanced = p[P_ALLOC_RULE] > 0.5 and n_p > 0
+    period = p[P_ALLOC_PERIOD]
+    next_alloc = 0.0
     last_out = -1.0
+    last_out_e = np.full(n_e, -1.0)
     body = p[P_BODY_R]
     for k in range(n_steps + 1):
         t = k * dt
+        if balanced and t >= next_alloc - 1e-9 * dt:  # mesc.allocation, rule "balanced"
+            allocate_balanced(st, n_p, n_e, grp)
+            next_alloc += period
         for o in range(n_o):
             obs[o, 0] = obs_pos[b, o, 0] + obs_vel[b, o, 0] * t
             obs[o, 1] = obs_pos[b, o, 1] + obs_vel[b, o, 1] * t
         _update_minima(st, n_p, n_r, obs, obs_r[b], n_o, body, t, mins[b], mins_t[b], contact_t[b])
-        if n_p > 0 and not _encircled(st, n_p, tgt, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
+        all_in = n_p > 0
+        for e in range(n_e):
+            ok = _group_encircled(st, n_p, grp, e, pe_lo2, pe_hi2, pp_lo2, pp_hi2)
+            if ok != 1:
+                last_out_e[e] = t
+                if ok == 0:
+                    all_in = False
+            te = last_out_e[e]
+            encircle_te[b, e] = (te + dt if te >= 0.0 else 0.0) if te < t else math.nan
+        if not all_in:
             last_out = t
         # encircled from the sample after the last one outside the tolerances, to the end
         encircle_t[b] = (last_out + dt if last_out >= 0.0 else 0.0) if last_out < t else math.nan
@@ -250,17 +284,17 @@ def _run_game(
             cmd[n_p + e, 0], cmd[n_p + e, 1] = clip_speed(vx, vy, vmax)
         # 2. pursuer commands from the ESC, eq. (29)-(31)
         for i in range(n_p):
-            ti = n_p + target[b, i]
+            ti = n_p + grp[i]
             if measured:
                 vtx, vty = earth_velocity(st[ti, 2], st[ti, 3], st[ti, 4], a, full)
             else:
                 vtx = cmd[ti, 0]
                 vty = cmd[ti, 1]
             if robust:
-                ux, uy = robust_command(i, st, n_p, ti, vtx, vty, obs, obs_r[b], n_o, p)
+                ux, uy = robust_command(i, st, n_p, grp, ti, vtx, vty, obs, obs_r[b], n_o, p)
                 cmd[i, 0], cmd[i, 1] = clip_speed(ux, uy, vmax)
             else:
-                gx, gy = esc_gradient(i, st, n_p, st[ti, 0], st[ti, 1], obs, n_o, p)
+                gx, gy = esc_gradient(i, st, n_p, grp, st[ti, 0], st[ti, 1], obs, n_o, p)
                 cmd[i, 0], cmd[i, 1] = esc_command(gx, gy, vtx, vty, kesc, vmax)
         # 3. autopilot torques
         _torques(st, cmd, tau, cs, p)
@@ -269,6 +303,8 @@ def _run_game(
             rec_state[b, kk] = st
             rec_cmd[b, kk] = cmd
             rec_tau[b, kk] = tau
+            rec_grp[b, kk] = grp
+        group_final[b] = grp
         if k == n_steps:
             break
         # 4. plant, torque held over the sample
@@ -282,6 +318,7 @@ def _run_game(
                     rec_state[b, kk] = np.nan
                     rec_cmd[b, kk] = np.nan
                     rec_tau[b, kk] = np.nan
+                    rec_grp[b, kk] = -1
             return
 
 
@@ -289,15 +326,15 @@ def _run_game(
 def _run_batch(
     state, n_p, target, ev_kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos, obs_vel,
     obs_r, params, n_steps,
-    rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
-    enc_tol, encircle_t,
+    rec_every, rec_state, rec_cmd, rec_tau, rec_grp, mins, mins_t, contact_t, status, fail_robot,
+    fail_t, enc_tol, encircle_t, encircle_te, group_final,
 ):  # fmt: skip
     for b in prange(state.shape[0]):
         _run_game(
             b, state, n_p, target, ev_kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos,
             obs_vel, obs_r, params[b],
-            n_steps, rec_every, rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status,
-            fail_robot, fail_t, enc_tol, encircle_t,
+            n_steps, rec_every, rec_state, rec_cmd, rec_tau, rec_grp, mins, mins_t, contact_t,
+            status, fail_robot, fail_t, enc_tol, encircle_t, encircle_te, group_final,
         )  # fmt: skip
 
 
@@ -337,6 +374,13 @@ class Result:
         NaN if the game does not end encircled.
     encircle_tolerance : (float, float)
         The tolerances used (m).
+    encircle_t_evader : ndarray, shape (B, E)
+        Time to encircle (s) of each evader by the pursuers chasing it (same test, per
+        group); NaN if it does not end encircled or nobody chases it at the end.
+    group : ndarray of int, shape (B, T, P)
+        Evader each pursuer chased at the recorded samples (:mod:`mesc.allocation`).
+    group_final : ndarray of int, shape (B, P)
+        The allocation at the end of the run.
     """
 
     t: np.ndarray
@@ -353,6 +397,9 @@ class Result:
     batch: Batch
     encircle_t: np.ndarray
     encircle_tolerance: tuple[float, float] = (1.0, 0.25)
+    encircle_t_evader: np.ndarray | None = None
+    group: np.ndarray | None = None
+    group_final: np.ndarray | None = None
 
     @property
     def model(self) -> str:
@@ -493,6 +540,9 @@ def simulate(
     mins_t = np.full((bsz, 3), np.nan)
     contact_t = np.full((bsz, 3), np.nan)
     encircle_t = np.full(bsz, np.nan)
+    encircle_te = np.full((bsz, n_r - batch.n_pursuers), np.nan)
+    rec_grp = np.zeros((bsz, n_rec, batch.n_pursuers), dtype=np.int64)
+    group_final = batch.target.copy()
     tol = np.asarray(encircle_tolerance, dtype=float)
     if tol.shape != (2,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
         raise ParameterError(
@@ -505,13 +555,14 @@ def simulate(
         state, batch.n_pursuers, batch.target, batch.evader_kind, batch.evader_par, batch.waypoints,
         batch.waypoints_n, batch.sched_t, batch.sched_v, batch.sched_n,
         batch.obs_pos, batch.obs_vel, batch.obs_radius, batch.params, n_steps, int(record_every),
-        rec_state, rec_cmd, rec_tau, mins, mins_t, contact_t, status, fail_robot, fail_t,
-        tol, encircle_t,
+        rec_state, rec_cmd, rec_tau, rec_grp, mins, mins_t, contact_t, status, fail_robot, fail_t,
+        tol, encircle_t, encircle_te, group_final,
     )  # fmt: skip
     t = np.arange(n_rec) * record_every * sim.dt
     result = Result(
         t, rec_state, rec_cmd, rec_tau, state, np.sqrt(mins), mins_t, contact_t, status,
-        fail_robot, fail_t, batch, encircle_t, tuple(float(x) for x in tol),
+        fail_robot, fail_t, batch, encircle_t, tuple(float(x) for x in tol), encircle_te, rec_grp,
+        group_final,
     )  # fmt: skip
     if check:
         result.check()

@@ -46,8 +46,12 @@ def attraction_repulsion(d, delta):
 
 
 @kernel
-def esc_gradient(i, pos, n_pursuers, tx, ty, obs, n_obs, p):
+def esc_gradient(i, pos, n_pursuers, group, tx, ty, obs, n_obs, p):
     """``grad_{x^i} J`` of pursuer ``i``, eq. (30) with the obstacle term of eq. (31).
+
+    The pair term couples pursuers of the same group (``group[j] == group[i]``, the evader
+    they chase); pursuers of other groups enter the obstacle term like moving obstacles
+    (:mod:`mesc.allocation`).  With one evader this is eq. (30)-(31) exactly.
 
     Parameters
     ----------
@@ -55,6 +59,8 @@ def esc_gradient(i, pos, n_pursuers, tx, ty, obs, n_obs, p):
         Pursuer index.
     pos : ndarray, shape (R, >=2)
         Robot positions (m) in columns 0 and 1; rows ``0..n_pursuers-1`` are the pursuers.
+    group : ndarray of int, shape (>=n_pursuers,)
+        Evader index each pursuer chases.
     tx, ty : float
         Position of the pursuer's target (m).
     obs : ndarray, shape (K, >=2)
@@ -77,19 +83,25 @@ def esc_gradient(i, pos, n_pursuers, tx, ty, obs, n_obs, p):
     kaa = p[P_KAA]
     dij = p[P_DIJ]
     drange2 = p[P_DRANGE]
+    kao = p[P_KAO]
+    dik = p[P_DIK]
+    robs2 = p[P_ROBS]
+    gi = group[i]
     for j in range(n_pursuers):
         if j == i:
             continue
         dx = xi - pos[j, 0]
         dy = yi - pos[j, 1]
         d2 = dx * dx + dy * dy
-        if d2 < drange2:  # K_ij^mod of eq. (30)
-            g = attraction_repulsion(math.sqrt(d2), dij)
-            gx += kaa * dx * g
-            gy += kaa * dy * g
-    kao = p[P_KAO]
-    dik = p[P_DIK]
-    robs2 = p[P_ROBS]
+        if group[j] == gi:
+            if d2 < drange2:  # K_ij^mod of eq. (30)
+                g = attraction_repulsion(math.sqrt(d2), dij)
+                gx += kaa * dx * g
+                gy += kaa * dy * g
+        elif d2 < robs2:  # another group's pursuer: a moving obstacle of eq. (31)
+            g = attraction_repulsion(math.sqrt(d2), dik)
+            gx += kao * dx * g
+            gy += kao * dy * g
     for k in range(n_obs):
         dx = xi - obs[k, 0]
         dy = yi - obs[k, 1]
@@ -191,8 +203,11 @@ def gradient(
     obs = np.zeros((0, 2)) if obstacles is None else np.ascontiguousarray(obstacles, float)
     p = _packed(esc)
     out = np.empty_like(x)
+    group = np.zeros(len(x), dtype=np.int64)
     for i in range(len(x)):
-        out[i] = esc_gradient(i, x, len(x), float(target[0]), float(target[1]), obs, len(obs), p)
+        out[i] = esc_gradient(
+            i, x, len(x), group, float(target[0]), float(target[1]), obs, len(obs), p
+        )
     return out
 
 

@@ -25,7 +25,8 @@ P_K1, P_K2, P_K3, P_K4, P_KWAY = range(7, 12)
 P_ESC_MOD, P_KAT, P_KAA, P_KAO, P_DIT, P_DIJ, P_DIK, P_KESC, P_DRANGE, P_ROBS = range(12, 22)
 P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX, P_EULER, P_DIV_TURN = range(22, 29)
 P_GATE_W, P_ATT_LIM, P_BAR_K, P_BAR_R, P_SWIRL, P_ROBUST = range(29, 35)
-N_PARAMS = 35
+P_ALLOC_RULE, P_ALLOC_PERIOD = range(35, 37)
+N_PARAMS = 37
 
 MODELS = ("full", "reduced")
 INTEGRATORS = ("rk4", "euler")
@@ -301,6 +302,9 @@ def pack(
     p[P_TV_MEASURED] = 1.0 if esc.target_velocity == "measured" else 0.0
     p[P_EULER] = 1.0 if sim.integrator == "euler" else 0.0
     p[P_DIV_TURN] = sim.divergence_turn_rate
+    # allocation is a property of the scenario (mesc.allocation); Batch sets it
+    p[P_ALLOC_RULE] = 0.0
+    p[P_ALLOC_PERIOD] = math.inf
     return p
 
 

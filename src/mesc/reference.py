@@ -107,7 +107,11 @@ def _esc(
     for j in range(n_p):
         if j != i:
             d = math.hypot(xi - states[j][0], yi - states[j][1])
-            if d < d_range:
+            if sc.pursuers[j].target != sc.pursuers[i].target:  # other group: an obstacle
+                if d < esc.r_obs:
+                    gx += esc.k_ao * (xi - states[j][0]) * (d - esc.delta_ik)
+                    gy += esc.k_ao * (yi - states[j][1]) * (d - esc.delta_ik)
+            elif d < d_range:
                 gx += esc.k_aa * (xi - states[j][0]) * (d - esc.delta_ij)
                 gy += esc.k_aa * (yi - states[j][1]) * (d - esc.delta_ij)
     for o in sc.obstacles:  # eq. (31)

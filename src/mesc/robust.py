@@ -68,11 +68,12 @@ def barrier(gap, reach, gain):
 
 
 @kernel
-def robust_command(i, pos, n_pursuers, ti, vtx, vty, obs, obs_r, n_obs, p):
+def robust_command(i, pos, n_pursuers, group, ti, vtx, vty, obs, obs_r, n_obs, p):
     """Command (m/s, before the speed limit) of pursuer ``i`` under the robust MESC.
 
     ``pos`` (R, >=2) robot positions (pursuers first, then evaders), ``ti`` the row of the
-    pursuer's target, ``obs`` (K, >=2) obstacle centres and ``obs_r`` their radii (m).
+    pursuer's target, ``group`` (P,) the evader each pursuer chases (pursuers of other groups
+    count as obstacles, as in :func:`mesc.esc.esc_gradient`), ``obs`` (K, >=2) obstacle centres and ``obs_r`` their radii (m).
     """
     k = p[P_KESC]
     body = p[P_BODY_R]
@@ -104,11 +105,19 @@ def robust_command(i, pos, n_pursuers, ti, vtx, vty, obs, obs_r, n_obs, p):
             push = barrier(d - 2.0 * body, breach, bgain) / d
             ux += push * dx
             uy += push * dy
-        # 1. smoothly gated pair term of eq. (30)
+        # 1. smoothly gated pair term of eq. (30); other groups' pursuers as obstacles
         if j < n_pursuers:
-            w = smooth_gate(d, math.sqrt(p[P_DRANGE]), width) if math.isfinite(p[P_DRANGE]) else 1.0
-            if w > 0.0:
+            if group[j] == group[i]:
+                w = (
+                    smooth_gate(d, math.sqrt(p[P_DRANGE]), width)
+                    if math.isfinite(p[P_DRANGE])
+                    else 1.0
+                )
                 g = k * p[P_KAA] * w * attraction_repulsion(d, p[P_DIJ])
+            else:
+                w = smooth_gate(d, math.sqrt(p[P_ROBS]), width)
+                g = k * p[P_KAO] * w * attraction_repulsion(d, p[P_DIK])
+            if w > 0.0:
                 ux -= g * dx
                 uy -= g * dy
     # obstacles: gated term of eq. (31), barrier, and the swirl

@@ -16,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .allocation import RULES, Allocation
 from .errors import MescError, ScenarioError
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
 from .world import Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule
@@ -42,6 +43,7 @@ _TOP = {
     "obstacles",
     "random",
     "sweep",
+    "allocation",
 }
 _SIM = {f.name for f in fields(SimulationParams)} | {"seed"}
 _ROBOT = {f.name for f in fields(RobotParams)}
@@ -66,6 +68,7 @@ _STRATEGY_KEYS = {
 }
 _OBSTACLE = {"position", "radius", "velocity"}
 _RANDOM = {f.name for f in fields(RandomSpec)}
+_ALLOCATION = {"rule", "period"}
 
 
 class _Ctx:
@@ -344,10 +347,20 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
                 ctx.vec2(o.get("velocity", [0.0, 0.0]), f"{path}.velocity"),
             )
         )
+    al_t = ctx.keys(doc.get("allocation", {}), _ALLOCATION, "allocation")
+    rule = ctx.text(al_t.get("rule", "fixed"), "allocation.rule")
+    if rule not in RULES:
+        raise ctx.fail(
+            "allocation.rule", f"must be one of {', '.join(map(repr, RULES))}, got {rule!r}"
+        )
+    period = ctx.number(
+        al_t.get("period", math.inf), "allocation.period", positive=True, allow_inf=True
+    )
     try:
         sc = Scenario(
             tuple(pursuers), tuple(evaders), tuple(obstacles), robot, autopilot, esc, sim,
             name=name, kind=kind, seed=seed, random=random, description=description,
+            allocation=Allocation(rule, period),
         )  # fmt: skip
         sc.realize()  # the file's own draw must succeed (and pass the overlap checks)
     except MescError as exc:
@@ -415,6 +428,8 @@ def to_document(sc: Scenario) -> dict:
             {"position": list(o.position), "radius": o.radius, "velocity": list(o.velocity)}
             for o in sc.obstacles
         ]
+    if sc.allocation != Allocation():
+        doc["allocation"] = {"rule": sc.allocation.rule, "period": sc.allocation.period}
     if sc.random is not None:
         r = sc.random
         rt: dict[str, Any] = {

@@ -8,7 +8,9 @@ array                   shape                 meaning
 ======================  ====================  ==========================================
 ``pose``                ``(B, R, 5)``         ``(x, y, theta, v, omega)`` at t = 0;
                                               rows ``0..P-1`` pursuers, then evaders
-``target``              ``(B, P)`` int        evader index each pursuer chases
+``target``              ``(B, P)`` int        evader index each pursuer chases at t = 0
+                                              (``allocation`` may change it, see
+                                              :mod:`mesc.allocation`)
 ``evader_kind``         ``(B, E)`` int        0 schedule, 1 waypoints, 2 flee
                                               (:mod:`mesc.evaders`)
 ``evader_par``          ``(B, E, 3)``         strategy parameters
@@ -31,8 +33,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .allocation import Allocation
 from .errors import ScenarioError
-from .params import AutopilotParams, EscParams, RobotParams, SimulationParams, pack
+from .params import (
+    P_ALLOC_PERIOD,
+    P_ALLOC_RULE,
+    AutopilotParams,
+    EscParams,
+    RobotParams,
+    SimulationParams,
+    pack,
+)
 
 
 def _vec2(name: str, value) -> tuple[float, float]:
@@ -267,6 +278,7 @@ class Scenario:
     seed: int = 0
     random: RandomSpec | None = None
     description: str = ""
+    allocation: Allocation = field(default_factory=Allocation)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pursuers", tuple(self.pursuers))
@@ -282,6 +294,8 @@ class Scenario:
             )
         if not self.evaders:
             raise ScenarioError("`evaders` must hold at least one evader, got none")
+        if not isinstance(self.allocation, Allocation):
+            raise ScenarioError(f"`allocation` must be an Allocation, got {self.allocation!r}")
         if self.kind == "game" and not self.pursuers:
             raise ScenarioError("`pursuers` must hold at least one pursuer in a game, got none")
         for i, p in enumerate(self.pursuers):
@@ -507,6 +521,8 @@ class Batch:
                 obs_vel[b, k] = o.velocity
                 obs_r[b, k] = o.radius
             params[b] = pack(sc.robot, sc.autopilot, sc.controller, sc.simulation)
+            params[b, P_ALLOC_RULE] = 1.0 if sc.allocation.rule == "balanced" else 0.0
+            params[b, P_ALLOC_PERIOD] = sc.allocation.period
         return cls(
             pose, target, kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params,
             n_p, first.simulation, first.robot, first.robot_names, list(scenarios),

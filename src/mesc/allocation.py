@@ -1,0 +1,167 @@
+"""Task allocation of pursuers to evaders (beyond the paper, which has one evader).
+
+Rules (``[allocation] rule = ...`` in a scenario file, :class:`Allocation` in Python):
+
+``fixed``
+    each pursuer chases the evader its ``target`` names, for the whole game (the paper's
+    setting, and the default);
+``balanced``
+    balanced groups by optimal assignment on distance: with ``N`` pursuers and ``M``
+    evaders every evader gets ``N // M`` pursuers and ``N % M`` of them one more, and among
+    all such assignments the one with the least total pursuer-evader distance is chosen
+    (Hungarian algorithm on the slot-expanded cost matrix).  It is computed at ``t = 0``
+    and again every ``period`` seconds (``inf``: never again) on the current positions.
+
+Each group runs its own MESC around its evader: the pair term of eq. (30) couples pursuers
+of the same group only, and pursuers of other groups enter the obstacle term of eq. (31)
+at their current positions, like moving obstacles.  With one evader every pursuer is in
+the same group and the law is the paper's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _validate as v
+from ._jit import kernel
+from .errors import ScenarioError
+
+RULES = ("fixed", "balanced")
+#: Offset that makes every mandatory slot cheaper than any optional one (m).
+_MANDATORY = 1.0e7
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """How pursuers are assigned to evaders.
+
+    Parameters
+    ----------
+    rule : {"fixed", "balanced"}
+        See the module docstring.
+    period : float
+        Re-allocation period (s) of the ``balanced`` rule; ``inf`` allocates once, at t = 0.
+    """
+
+    rule: str = "fixed"
+    period: float = math.inf
+
+    def __post_init__(self) -> None:
+        if self.rule not in RULES:
+            raise ScenarioError(
+                f"`allocation.rule` must be one of {', '.join(map(repr, RULES))}, got {self.rule!r}"
+            )
+        v.positive_or_inf("allocation.period", self.period)
+
+
+@kernel
+def hungarian(cost, out):
+    """Minimum-cost assignment of every row to a distinct column (rows <= columns).
+
+    ``cost`` (n, m) with ``n <= m``; writes the column of each row into ``out`` (n,).
+    O(n^2 m) shortest augmenting paths with potentials (Kuhn-Munkres).
+    """
+    n, m = cost.shape
+    u = np.zeros(n + 1)
+    vv = np.zeros(m + 1)
+    p = np.zeros(m + 1, dtype=np.int64)
+    way = np.zeros(m + 1, dtype=np.int64)
+    minv = np.empty(m + 1)
+    used = np.zeros(m + 1, dtype=np.bool_)
+    for i in range(1, n + 1):
+        p[0] = i
+        j0 = 0
+        minv[:] = np.inf
+        used[:] = False
+        while True:
+            used[j0] = True
+            i0 = p[j0]
+            delta = np.inf
+            j1 = 0
+            for j in range(1, m + 1):
+                if not used[j]:
+                    cur = cost[i0 - 1, j - 1] - u[i0] - vv[j]
+                    if cur < minv[j]:
+                        minv[j] = cur
+                        way[j] = j0
+                    if minv[j] < delta:
+                        delta = minv[j]
+                        j1 = j
+            for j in range(m + 1):
+                if used[j]:
+                    u[p[j]] += delta
+                    vv[j] -= delta
+                else:
+                    minv[j] -= delta
+            j0 = j1
+            if p[j0] == 0:
+                break
+        while True:
+            j1 = way[j0]
+            p[j0] = p[j1]
+            j0 = j1
+            if j0 == 0:
+                break
+    for j in range(1, m + 1):
+        if p[j] != 0:
+            out[p[j] - 1] = j - 1
+
+
+@kernel
+def allocate_balanced(st, n_p, n_e, out):
+    """Balanced optimal assignment of the pursuers (rows ``0..n_p-1`` of ``st``) to the
+    evaders (rows ``n_p..n_p+n_e-1``), on current positions; evader index per pursuer into
+    ``out`` (n_p,)."""
+    base = n_p // n_e
+    extra = n_p % n_e
+    n_slots = n_e * base + (n_e if extra > 0 else 0)
+    cost = np.empty((n_p, n_slots))
+    owner = np.empty(n_slots, dtype=np.int64)
+    for i in range(n_p):
+        c = 0
+        for e in range(n_e):
+            dx = st[i, 0] - st[n_p + e, 0]
+            dy = st[i, 1] - st[n_p + e, 1]
+            d = math.sqrt(dx * dx + dy * dy)
+            for _ in range(base):  # every evader's first N // M slots must be filled
+                cost[i, c] = d - _MANDATORY
+                owner[c] = e
+                c += 1
+            if extra > 0:  # one optional slot each; N % M of them get used
+                cost[i, c] = d
+                owner[c] = e
+                c += 1
+    col = np.empty(n_p, dtype=np.int64)
+    hungarian(cost, col)
+    for i in range(n_p):
+        out[i] = owner[col[i]]
+
+
+def allocate(pursuers, evaders) -> np.ndarray:
+    """Balanced optimal assignment (rule ``balanced``) of pursuers to evaders.
+
+    Parameters
+    ----------
+    pursuers : array_like, shape (N, 2)
+        Pursuer positions (m).
+    evaders : array_like, shape (M, 2)
+        Evader positions (m).
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+        The evader index of each pursuer.
+    """
+    p = np.asarray(pursuers, dtype=float)
+    e = np.asarray(evaders, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2 or len(p) == 0:
+        raise ScenarioError(f"`pursuers` must have shape (N, 2) with N >= 1, got {p.shape}")
+    if e.ndim != 2 or e.shape[1] != 2 or len(e) == 0:
+        raise ScenarioError(f"`evaders` must have shape (M, 2) with M >= 1, got {e.shape}")
+    st = np.ascontiguousarray(np.vstack([p, e]))
+    out = np.empty(len(p), dtype=np.int64)
+    allocate_balanced(st, len(p), len(e), out)
+    return out
