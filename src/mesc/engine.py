@@ -52,6 +52,7 @@ from .params import (
     P_MASS,
     P_MODEL_FULL,
     P_ROBUST,
+    P_TRUE_ESC,
     P_TV_MEASURED,
     P_VMAX,
     P_WHEEL_R,
@@ -59,6 +60,7 @@ from .params import (
 )
 from .robot import earth_velocity, to_native
 from .robust import robust_command
+from .true_esc import N_Z, measured_potential, true_esc_command
 from .world import Batch, Scenario
 
 #: Online metric columns of ``Result.minima`` / ``Result.minima_t``.
@@ -237,6 +239,8 @@ def _run_game(
     full = p[P_MODEL_FULL] > 0.5
     measured = p[P_TV_MEASURED] > 0.5
     robust = p[P_ROBUST] > 0.5
+    true_esc = p[P_TRUE_ESC] > 0.5
+    z = np.zeros((n_p, N_Z))  # true ESC filter states (mesc.true_esc)
     kesc, vmax = p[P_KESC], p[P_VMAX]
     a = p[P_A]
     pe_lo = max(p[P_DIT] - enc_tol[0], 0.0)
@@ -292,6 +296,10 @@ def _run_game(
                 vty = cmd[ti, 1]
             if robust:
                 ux, uy = robust_command(i, st, n_p, grp, ti, vtx, vty, obs, obs_r[b], n_o, p)
+                cmd[i, 0], cmd[i, 1] = clip_speed(ux, uy, vmax)
+            elif true_esc:
+                j_val = measured_potential(i, st, n_p, grp, ti, obs, n_o, p)
+                ux, uy = true_esc_command(i, t, j_val, st[i, 0], st[i, 1], z, k == 0, vtx, vty, p)
                 cmd[i, 0], cmd[i, 1] = clip_speed(ux, uy, vmax)
             else:
                 gx, gy = esc_gradient(i, st, n_p, grp, st[ti, 0], st[ti, 1], obs, n_o, p)

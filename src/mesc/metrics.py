@@ -73,9 +73,9 @@ def game_metrics(result, b: int = 0) -> dict:
         )
     pairs = list(itertools.combinations(range(n_p), 2))
     pp_final = np.array([np.linalg.norm(pos[i] - pos[j]) for i, j in pairs])
-    pe_final = np.array(
-        [np.linalg.norm(pos[i] - pos[n_p + batch.target[b, i]]) for i in range(n_p)]
-    )
+    group = batch.target[b] if result.group_final is None else result.group_final[b]
+    same = np.array([group[i] == group[j] for i, j in pairs], dtype=bool)  # formation pairs
+    pe_final = np.array([np.linalg.norm(pos[i] - pos[n_p + group[i]]) for i in range(n_p)])
     out["final_pursuer_pursuer_m"] = pp_final.tolist()
     out["final_pursuer_evader_m"] = pe_final.tolist()
     out["duration_s"] = float(batch.simulation.n_steps * batch.simulation.dt)
@@ -85,15 +85,28 @@ def game_metrics(result, b: int = 0) -> dict:
     out["encircled"] = bool(np.isfinite(result.encircle_t[b]))
     out["time_to_encircle_s"] = _opt(result.encircle_t[b])
     out["encircle_tolerance_m"] = list(result.encircle_tolerance)
+    n_e = batch.n_robots - n_p
+    names = batch.names
+    if result.encircle_t_evader is not None and n_e > 1:
+        out["evaders"] = [
+            {
+                "name": names[n_p + e],
+                "pursuers": [names[i] for i in range(n_p) if group[i] == e],
+                "encircled": bool(np.isfinite(result.encircle_t_evader[b, e])),
+                "time_to_encircle_s": _opt(result.encircle_t_evader[b, e]),
+            }
+            for e in range(n_e)
+        ]
     if n_p:
         from .esc import formation_equilibrium
         from .params import unpack_esc
 
-        side, radius = formation_equilibrium(n_p, unpack_esc(p))
+        sizes = np.bincount(group, minlength=1)
+        side, radius = formation_equilibrium(int(sizes.max()), unpack_esc(p))
         out["analytic_pursuer_pursuer_m"] = _opt(side)
         out["analytic_pursuer_evader_m"] = _opt(radius)
     out["formation_error_pursuer_pursuer_m"] = (
-        float(np.sqrt(np.mean((pp_final - p[P_DIJ]) ** 2))) if pp_final.size else None
+        float(np.sqrt(np.mean((pp_final[same] - p[P_DIJ]) ** 2))) if same.any() else None
     )
     out["formation_error_pursuer_evader_m"] = (
         float(np.sqrt(np.mean((pe_final - p[P_DIT]) ** 2))) if pe_final.size else None

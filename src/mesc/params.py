@@ -26,11 +26,12 @@ P_ESC_MOD, P_KAT, P_KAA, P_KAO, P_DIT, P_DIJ, P_DIK, P_KESC, P_DRANGE, P_ROBS = 
 P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX, P_EULER, P_DIV_TURN = range(22, 29)
 P_GATE_W, P_ATT_LIM, P_BAR_K, P_BAR_R, P_SWIRL, P_ROBUST = range(29, 35)
 P_ALLOC_RULE, P_ALLOC_PERIOD = range(35, 37)
-N_PARAMS = 37
+P_TRUE_ESC, P_TE_AMP, P_TE_FREQ, P_TE_SPREAD, P_TE_HP, P_TE_LP = range(37, 43)
+N_PARAMS = 43
 
 MODELS = ("full", "reduced")
 INTEGRATORS = ("rk4", "euler")
-ESC_KINDS = ("standard", "modified", "robust")
+ESC_KINDS = ("standard", "modified", "robust", "true_esc")
 TARGET_VELOCITY = ("command", "measured")
 
 
@@ -156,6 +157,10 @@ class EscParams(_Params):
         Used by ``kind = "robust"`` only (:mod:`mesc.robust`, not in the paper): width of the
         smooth gates (m), limit of the target attraction (m/s), barrier gain (m^2/s) and
         range (m), tangential share of the obstacle push.
+    dither_amplitude, dither_frequency, frequency_spread, highpass, lowpass
+        Used by ``kind = "true_esc"`` only (:mod:`mesc.true_esc`, not in the paper): dither
+        radius (m), base frequency (rad/s), per-pursuer frequency increment (fraction),
+        high- and low-pass cut-offs (rad/s).
     """
 
     kind: str = "modified"
@@ -174,6 +179,11 @@ class EscParams(_Params):
     barrier_gain: float = 1.0
     barrier_range: float = 2.0
     swirl: float = 0.3
+    dither_amplitude: float = 0.5
+    dither_frequency: float = 1.0
+    frequency_spread: float = 0.15
+    highpass: float = 0.5
+    lowpass: float = 0.1
 
     def __post_init__(self) -> None:
         v.one_of("controller.kind", self.kind, ESC_KINDS)
@@ -181,6 +191,9 @@ class EscParams(_Params):
             v.positive(f"controller.{name}", getattr(self, name))
         v.non_negative("controller.barrier_gain", self.barrier_gain)
         v.non_negative("controller.swirl", self.swirl)
+        for name in ("dither_amplitude", "dither_frequency", "highpass", "lowpass"):
+            v.positive(f"controller.{name}", getattr(self, name))
+        v.non_negative("controller.frequency_spread", self.frequency_spread)
         v.one_of("controller.target_velocity", self.target_velocity, TARGET_VELOCITY)
         for name in ("k_at", "k_aa", "k", "delta_it", "delta_ij", "delta_ik"):
             v.positive(f"controller.{name}", getattr(self, name))
@@ -286,6 +299,12 @@ def pack(
     p[P_BAR_K] = esc.barrier_gain
     p[P_BAR_R] = esc.barrier_range
     p[P_SWIRL] = esc.swirl
+    p[P_TRUE_ESC] = 1.0 if esc.kind == "true_esc" else 0.0
+    p[P_TE_AMP] = esc.dither_amplitude
+    p[P_TE_FREQ] = esc.dither_frequency
+    p[P_TE_SPREAD] = esc.frequency_spread
+    p[P_TE_HP] = esc.highpass
+    p[P_TE_LP] = esc.lowpass
     p[P_KAT] = esc.k_at
     p[P_KAA] = esc.k_aa
     p[P_KAO] = esc.k_ao
@@ -312,7 +331,11 @@ def unpack_esc(p: np.ndarray) -> EscParams:
     """The :class:`EscParams` of a packed parameter vector (inverse of :func:`pack`)."""
     modified = p[P_ESC_MOD] > 0.5
     return EscParams(
-        kind=("robust" if p[P_ROBUST] > 0.5 else "modified") if modified else "standard",
+        kind=(
+            ("robust" if p[P_ROBUST] > 0.5 else "true_esc" if p[P_TRUE_ESC] > 0.5 else "modified")
+            if modified
+            else "standard"
+        ),
         k_at=float(p[P_KAT]),
         k_aa=float(p[P_KAA]),
         k_ao=float(p[P_KAO]),
@@ -328,4 +351,9 @@ def unpack_esc(p: np.ndarray) -> EscParams:
         barrier_gain=float(p[P_BAR_K]),
         barrier_range=float(p[P_BAR_R]),
         swirl=float(p[P_SWIRL]),
+        dither_amplitude=float(p[P_TE_AMP]),
+        dither_frequency=float(p[P_TE_FREQ]),
+        frequency_spread=float(p[P_TE_SPREAD]),
+        highpass=float(p[P_TE_HP]),
+        lowpass=float(p[P_TE_LP]),
     )

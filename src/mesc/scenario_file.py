@@ -26,10 +26,11 @@ CONTROLLER_KINDS = {
     "esc": "standard",
     "mesc": "modified",
     "robust": "robust",
+    "true_esc": "true_esc",
     "standard": "standard",
     "modified": "modified",
 }
-_FILE_KIND = {"standard": "esc", "modified": "mesc", "robust": "robust"}
+_FILE_KIND = {"standard": "esc", "modified": "mesc", "robust": "robust", "true_esc": "true_esc"}
 
 _TOP = {
     "name",
@@ -223,7 +224,8 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
         if k not in CONTROLLER_KINDS:
             raise ctx.fail(
                 "controller.kind",
-                f"must be one of 'esc' (standard), 'mesc' (modified) or 'robust', got {k!r}",
+                "must be one of 'esc' (standard), 'mesc' (modified), 'robust' or 'true_esc',"
+                f" got {k!r}",
             )
         ctl["kind"] = CONTROLLER_KINDS[k]
     esc = _params(

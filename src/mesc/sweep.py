@@ -236,22 +236,30 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     pairs = list(itertools.combinations(range(n_p), 2))
     for i, j in pairs:
         cols[f"final_pp_{i}{j}_m"] = np.linalg.norm(pos[:, i] - pos[:, j], axis=1)
-    tgt = res.batch.target
+    tgt = res.group_final  # the allocation at the end (mesc.allocation)
     for i in range(n_p):
         ev = pos[np.arange(len(rows)), n_p + tgt[:, i]]
         cols[f"final_pe_{i}_m"] = np.linalg.norm(pos[:, i] - ev, axis=1)
     dij = res.batch.params[:, P_DIJ]
     dit = res.batch.params[:, P_DIT]
-    if pairs:
+    if pairs:  # pairs of the same group only (with one evader: every pair)
         pp = np.stack([cols[f"final_pp_{i}{j}_m"] for i, j in pairs], axis=1)
-        cols["formation_error_pursuer_pursuer_m"] = np.sqrt(
-            np.mean((pp - dij[:, None]) ** 2, axis=1)
-        )
+        same = np.stack([tgt[:, i] == tgt[:, j] for i, j in pairs], axis=1)
+        with np.errstate(invalid="ignore"):
+            cols["formation_error_pursuer_pursuer_m"] = np.sqrt(
+                np.sum(np.where(same, (pp - dij[:, None]) ** 2, 0.0), axis=1) / same.sum(axis=1)
+            )
     pe = np.stack([cols[f"final_pe_{i}_m"] for i in range(n_p)], axis=1)
     cols["formation_error_pursuer_evader_m"] = np.sqrt(np.mean((pe - dit[:, None]) ** 2, axis=1))
     cols["collision_free"] = ok & ~np.any(np.isfinite(res.contact_t), axis=1)
     cols["encircled"] = ok & np.isfinite(res.encircle_t)
     cols["time_to_encircle_s"] = np.where(ok, res.encircle_t, np.nan)
+    n_e = res.encircle_t_evader.shape[1]
+    if n_e > 1:  # per evader, by the group chasing it
+        for e in range(n_e):
+            te = res.encircle_t_evader[:, e]
+            cols[f"encircled_e{e}"] = ok & np.isfinite(te)
+            cols[f"time_to_encircle_e{e}_s"] = np.where(ok, te, np.nan)
     cols["success"] = cols["collision_free"] & cols["encircled"]
     cols["diverged"] = ~ok
     cols["diverged_robot"] = res.fail_robot.copy()
