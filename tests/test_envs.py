@@ -143,3 +143,39 @@ def test_core_package_does_not_import_the_rl_libraries():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout.split()
     assert out == ["False", "False"]
+
+
+def test_default_policies_reproduce_the_engine_with_strategies_and_two_groups():
+    """Two evaders (flee, waypoints), two fixed groups: the env's MESC and strategy policies
+    give the engine's trajectory exactly (other groups seen as obstacles, as in the engine).
+
+    With ``x_t_dot`` measured: acting simultaneously, a pursuer can observe only the
+    evader's previous command, which a strategy changes at every sample.
+    """
+    from mesc.evaders import Flee, Waypoints
+    from mesc.params import EscParams
+    from mesc.world import Evader, Pursuer, Scenario, Schedule, SimulationParams
+
+    sc = Scenario(
+        pursuers=(
+            Pursuer((0.0, 0.0)),
+            Pursuer((-4.0, 3.0)),
+            Pursuer((3.0, -6.0), target=1),
+            Pursuer((8.0, -2.0), target=1),
+        ),
+        evaders=(
+            Evader((6.0, 6.0), Schedule.constant((0.5, 0.2)), strategy=Flee(speed=1.5)),
+            Evader((10.0, -8.0), strategy=Waypoints(((16.0, -8.0), (16.0, 0.0)), speed=1.2)),
+        ),
+        controller=EscParams(target_velocity="measured"),
+        simulation=SimulationParams(duration=15.0, record_every=0),
+    )
+    env = me.parallel_env(
+        sc, frame_skip=1, terminate_on_encircle=False, terminate_on_collision=False
+    )
+    obs, _ = env.reset()
+    policies = me.default_policies(env)
+    while env.agents:
+        obs, _, _, _, _ = env.step({a: policies[a](obs[a]) for a in env.agents})
+    ref = mesc.simulate(sc, record_every=0)
+    np.testing.assert_allclose(env._stepper.state, ref.final_state[0], rtol=0, atol=1e-9)

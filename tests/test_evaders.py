@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -82,7 +83,12 @@ def test_schedule_above_speed_limit_is_clipped_keeping_direction():
     )
     res = simulate(sc)
     vmax = sc.robot.speed_limit
-    np.testing.assert_allclose(res.command[0, :, 1], np.broadcast_to((0.6 * vmax, 0.8 * vmax), (101, 2)), rtol=0, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        res.command[0, :, 1],
+        np.broadcast_to((0.6 * vmax, 0.8 * vmax), (101, 2)),
+        rtol=0,
+        atol=1e-12,
+    )
 
 
 # ---------------------------------------------------------------- waypoints
@@ -207,12 +213,16 @@ def test_flee_out_of_range_is_the_schedule_and_range_is_strict():
     assert (vx, vy) == pytest.approx((0.4 - 5.0 / 9.5, -0.2), abs=1e-15)
     # evaders are not pursuers: a second evader row is ignored
     st = [(9.5, 0.0), (0.0, 0.0), (0.5, 0.0)]
-    assert _flee_call(st, 1, par, base=(0.0, 0.0), e_row=1) == pytest.approx((-5.0 / 9.5, 0.0), abs=1e-15)  # fmt: skip
+    assert _flee_call(st, 1, par, base=(0.0, 0.0), e_row=1) == pytest.approx(
+        (-5.0 / 9.5, 0.0), abs=1e-15
+    )
 
 
 def test_flee_engine_initial_command_and_batch_encoding():
-    """Engine at t=0: flee command (0.7, 1.0) for the hand case; par packed (speed, range^2, gain)."""
-    ev = Evader((1.0, 2.0), Schedule.constant((0.1, 0.2)), strategy=Flee(speed=2.0, range=10.0, gain=5.0))  # fmt: skip
+    """Engine at t=0: flee command (0.7, 1.0) for the hand case; par = (speed, range^2, gain)."""
+    ev = Evader(
+        (1.0, 2.0), Schedule.constant((0.1, 0.2)), strategy=Flee(speed=2.0, range=10.0, gain=5.0)
+    )
     sc = Scenario((Pursuer((-2.0, -2.0)),), (ev,), simulation=_sim(0.1))
     batch = Batch.from_scenarios([sc])
     assert batch.evader_kind[0, 0] == KIND_FLEE
@@ -224,13 +234,15 @@ def test_flee_engine_initial_command_and_batch_encoding():
 @pytest.fixture(scope="module")
 def flee_run():
     """A chasing pursuer and a fleeing evader (strong gain: the speed clip is active)."""
-    ev = Evader((6.0, 0.0), Schedule.constant((0.2, 0.1)), strategy=Flee(speed=1.2, range=10.0, gain=20.0))  # fmt: skip
+    ev = Evader(
+        (6.0, 0.0), Schedule.constant((0.2, 0.1)), strategy=Flee(speed=1.2, range=10.0, gain=20.0)
+    )
     sc = Scenario((Pursuer((0.0, 0.0)),), (ev,), simulation=_sim(10.0))
     return sc, simulate(sc)
 
 
 def test_flee_commands_over_a_run_match_formula_and_never_exceed_speed(flee_run):
-    """Every recorded flee command equals the clipped formula on recorded positions, |u| <= speed."""
+    """Every recorded flee command is the clipped formula on recorded positions; |u| <= speed."""
     sc, res = flee_run
     fl = sc.evaders[0].strategy
     rel = res.state[0, :, 1, :2] - res.state[0, :, 0, :2]
@@ -249,6 +261,7 @@ def test_flee_commands_over_a_run_match_formula_and_never_exceed_speed(flee_run)
 def test_flee_ends_farther_from_a_static_pursuer_than_a_non_fleeing_evader():
     """A pursuer parked at delta_it from another (standing) evader stays still; the flee evader
     ends farther from it than the same evader without the strategy, and beyond range."""
+
     def run(strategy):
         ev = Evader((6.0, 0.0), Schedule.constant((0.2, 0.1)), strategy=strategy)
         sc = Scenario((Pursuer((0.0, 0.0)),), (Evader((0.0, -3.0)), ev), simulation=_sim(10.0))
@@ -297,7 +310,9 @@ def test_random_walk_same_seed_same_schedule_other_seed_other():
     # the engine realizes it the same way and commands the drawn schedule
     res = simulate(sc)
     sched = a.evaders[0].motion
-    np.testing.assert_array_equal(res.command[0, :, 1], np.array([sched.at(t + 1e-9) for t in res.t]))
+    np.testing.assert_array_equal(
+        res.command[0, :, 1], np.array([sched.at(t + 1e-9) for t in res.t])
+    )
 
 
 # ---------------------------------------------------------------- validation
@@ -353,25 +368,21 @@ flee = {{ {flee} }}
 )
 def test_scenario_file_flee_errors_name_the_path(flee, path):
     """A bad flee table in a file names the full path of the field."""
-    with pytest.raises(ScenarioError, match=re_escape(f"`{path}`")):
+    with pytest.raises(ScenarioError, match=re.escape(f"`{path}`")):
         loads(FILE.format(flee=flee), "ev.toml")
-
-
-def re_escape(s: str) -> str:
-    import re
-
-    return re.escape(s)
 
 
 def test_scenario_file_strategy_structure_errors():
     """Unknown strategy keys, two strategies, and waypoints with a velocity are rejected."""
-    with pytest.raises(ScenarioError, match=re_escape("`evaders[0].flee.sped`")):
+    with pytest.raises(ScenarioError, match=re.escape("`evaders[0].flee.sped`")):
         loads(FILE.format(flee="sped = 1.0"))
     two = FILE.format(flee="speed = 1.0") + "random_walk = { speed = 1.0 }\n"
     with pytest.raises(ScenarioError, match="one strategy"):
         loads(two)
-    wp = FILE.format(flee="speed = 1.0").replace("flee", "waypoints").replace(
-        "speed = 1.0", "speed = 1.0, points = [[1.0, 1.0]]"
+    wp = (
+        FILE.format(flee="speed = 1.0")
+        .replace("flee", "waypoints")
+        .replace("speed = 1.0", "speed = 1.0, points = [[1.0, 1.0]]")
     )
     with pytest.raises(ScenarioError, match="takes no `velocity`"):
         loads(wp)
@@ -469,7 +480,9 @@ def test_moving_obstacle_minimum_distance_matches_geometry(moving_obstacle_run):
     assert res.minima_t[0, MIN_PO] == pytest.approx(t[k], abs=1e-9)
     assert 1.0 < t[k] < 7.0  # an interior minimum: the obstacle came and went
     # a static obstacle left at its t = 0 position would be far from this answer
-    static = np.sqrt(np.sum((res.state[0, :, :3, :2] - sc.obstacles[0].position) ** 2, axis=-1)).min()
+    static = np.sqrt(
+        np.sum((res.state[0, :, :3, :2] - sc.obstacles[0].position) ** 2, axis=-1)
+    ).min()
     assert static > res.minima[0, MIN_PO] + 1.0
     assert math.isnan(res.contact_t[0, MIN_PO])
 
@@ -497,3 +510,47 @@ def test_esc_sees_the_current_obstacle_position(moving_obstacle_run):
             g0 = gradient(pos, tgt, np.asarray(sc.obstacles[0].position)[None], esc)
             assert np.abs(g0 - g).max() * esc.k > 1e-3  # the t = 0 position gives another law
     assert checked_near
+
+
+def test_batch_of_mixed_strategies_equals_single_runs():
+    """Games with different strategies and waypoint counts batched = each run alone, bit for bit."""
+    sim = _sim(3.0)
+    p = (Pursuer((-4.0, -3.0)),)
+    games = [
+        Scenario(
+            p, (Evader((0.0, 0.0), strategy=Waypoints(((3.0, 0.0),), speed=1.0)),), simulation=sim
+        ),
+        Scenario(
+            p,
+            (
+                Evader(
+                    (1.0, 0.0),
+                    strategy=Waypoints(((2.0, 2.0), (0.0, 3.0), (-2.0, 1.0)), speed=1.4, reach=0.3),
+                ),
+            ),
+            simulation=sim,
+        ),
+        Scenario(
+            p,
+            (Evader((0.0, 1.0), Schedule.constant((0.3, 0.0)), strategy=Flee(1.5)),),
+            simulation=sim,
+        ),
+        Scenario(p, (Evader((0.0, 2.0), Schedule.constant((0.5, 0.5))),), simulation=sim),
+    ]
+    batch = simulate(games)
+    assert batch.batch.waypoints.shape == (4, 1, 3, 2)
+    for b, sc in enumerate(games):
+        one = simulate(sc)
+        np.testing.assert_array_equal(batch.state[b], one.state[0])
+        np.testing.assert_array_equal(batch.command[b], one.command[0])
+    # and the games do differ
+    assert np.abs(batch.command[0, :, 1] - batch.command[1, :, 1]).max() > 0.1
+
+
+@pytest.mark.parametrize(
+    "strategy", [Waypoints(((9.0, 9.0),), 1.0), RandomWalk(speed=1.0)], ids=["waypoints", "walk"]
+)
+def test_an_unused_motion_next_to_a_strategy_is_rejected(strategy):
+    """A motion the strategy would ignore is an error (and so files round-trip exactly)."""
+    with pytest.raises(ScenarioError, match="`motion` is not used"):
+        Evader((5.0, 0.0), Schedule.constant((1.0, 0.0)), strategy=strategy)

@@ -193,8 +193,10 @@ def animate_game(
     trail_s : float
         Length of the trails (s).
     view : {"follow", "fixed"}
-        ``"follow"`` keeps a ``2 half_width`` square window centred on evader 0 (the
-        encirclement is visible); ``"fixed"`` shows the whole game.
+        ``"follow"`` keeps a square window centred on the evaders (``2 half_width`` wide,
+        wider if several evaders are apart; the encirclement is visible); ``"fixed"`` shows
+        the whole game.  With several evaders the pursuers are coloured by the evader they
+        chase at each frame (:mod:`mesc.allocation`).
 
     Returns
     -------
@@ -238,8 +240,13 @@ def animate_game(
         obs_patches.append((k, disc, rng))
     trails, bodies, arrows, ranges = [], [], [], []
     scale = max(1.0, half_width / 12.0)
+    n_e = batch.n_robots - n_p
+    grouped = n_e > 1 and result.group is not None and result.group.shape[1] == len(result.t)
     for r in range(batch.n_robots):
-        col = "black" if r >= n_p else colors[r % len(colors)]
+        if grouped:  # evader e and its group share colour e
+            col = colors[(r - n_p if r >= n_p else 0) % len(colors)]
+        else:
+            col = "black" if r >= n_p else colors[r % len(colors)]
         (tr,) = ax.plot([], [], color=col, lw=1, alpha=0.7)
         trails.append(tr)
         circ = plt.Circle(pos[0, r], body * scale, color=col, zorder=3)
@@ -272,10 +279,19 @@ def animate_game(
             arrows[r].set_data([pos[k, r, 0], head[0]], [pos[k, r, 1], head[1]])
         for r, sens in ranges:
             sens.center = pos[k, r]
+        if grouped:
+            for r in range(n_p):
+                col = colors[int(result.group[b, k, r]) % len(colors)]
+                trails[r].set_color(col)
+                bodies[r].set_color(col)
+                arrows[r].set_color(col)
         if view == "follow":
-            c = pos[k, n_p] if batch.n_robots > n_p else pos[k].mean(axis=0)
-            ax.set_xlim(c[0] - half_width, c[0] + half_width)
-            ax.set_ylim(c[1] - half_width, c[1] + half_width)
+            ev = pos[k, n_p:] if batch.n_robots > n_p else pos[k]
+            lo, hi = ev.min(axis=0), ev.max(axis=0)
+            c = (lo + hi) / 2
+            w = max(half_width, float(np.max(hi - lo)) / 2 + 12.0)
+            ax.set_xlim(c[0] - w, c[0] + w)
+            ax.set_ylim(c[1] - w, c[1] + w)
         title.set_text(f"t = {t:6.1f} s")
         return [*trails, *bodies, *arrows, title]
 

@@ -138,6 +138,14 @@ class Evader:
             raise ScenarioError(
                 f"`strategy` must be Waypoints, Flee or RandomWalk, got {self.strategy!r}"
             )
+        if isinstance(self.strategy, (Waypoints, RandomWalk)) and self.motion != Schedule.constant(
+            (0.0, 0.0)
+        ):
+            kind = "waypoints" if isinstance(self.strategy, Waypoints) else "random_walk"
+            raise ScenarioError(
+                f"`motion` is not used by a {kind} evader (its strategy sets the velocity); "
+                f"leave it out, got {self.motion!r}"
+            )
         if self.heading is None:
             vx, vy = self.motion.velocities[0]
             if isinstance(self.strategy, Waypoints):

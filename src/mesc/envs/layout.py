@@ -10,7 +10,10 @@ each evader ``e`` (always seen)   ``dx, dy, vx, vy, cmd_x, cmd_y``: position rel
                                   the pursuer (m), measured velocity and latest velocity
                                   command (m/s; the ``x_t-dot`` of eq. 29)
 each other pursuer ``j``          ``dx, dy, vx, vy, mask``; mask 1 if closer than
-(index order, ``j != i``)         ``d_range`` (eq. 30), else 0 and the entries are 0
+(index order, ``j != i``)         ``d_range`` (eq. 30), else 0 and the entries are 0;
+                                  a pursuer chasing another evader is seen within
+                                  ``r_obs`` instead (it counts as an obstacle,
+                                  :mod:`mesc.allocation`)
 each obstacle ``k``               ``dx, dy, radius, mask``; mask 1 if closer than
                                   ``r_obs`` (eq. 31)
 ================================  =====================================================
@@ -67,7 +70,8 @@ def observe(stepper, last_cmd: np.ndarray) -> list[np.ndarray]:
             mates = list(range(n_p))
         for j in mates:
             dx, dy = x[j] - x[r], y[j] - y[r]
-            seen = dx * dx + dy * dy < drange2
+            same = r >= n_p or stepper.target[j] == stepper.target[r]
+            seen = dx * dx + dy * dy < (drange2 if same else robs2)
             parts += [dx, dy, vx[j], vy[j], 1.0] if seen else [0.0, 0.0, 0.0, 0.0, 0.0]
         for k in range(obs_c.shape[0]):
             dx, dy = obs_c[k, 0] - x[r], obs_c[k, 1] - y[r]

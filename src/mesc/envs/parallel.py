@@ -25,7 +25,7 @@ import os
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, ScenarioError
 from ..world import Scenario
 from . import layout
 from .core import GameStepper
@@ -65,6 +65,11 @@ class MescParallelEnv:
         encircle_tolerance: tuple[float, float] = (1.0, 0.25),
     ) -> None:
         self.template = _load(scenario)
+        if self.template.allocation.rule != "fixed":
+            raise ScenarioError(
+                "the environments need fixed targets (`allocation.rule` = 'fixed'), got "
+                f"{self.template.allocation.rule!r}"
+            )
         if self.template.kind != "game":
             raise ParameterError(
                 f"`scenario` must be a game (kind = 'game'), got kind {self.template.kind!r}"
@@ -150,11 +155,12 @@ class MescParallelEnv:
         st = self._stepper
         self._last_cmd = np.zeros((st.n_r, 2))
         from ..esc import clip_speed
+        from .policies import strategy_command
 
-        for j, e in enumerate(self.scenario_now.evaders):
-            self._last_cmd[st.n_p + j] = clip_speed(
-                *e.motion.at(0.0), self.scenario_now.robot.speed_limit
-            )
+        for j in range(len(self.scenario_now.evaders)):
+            # what the evader's strategy commands at t = 0 (a scratch waypoint counter)
+            u = strategy_command(self, j, np.zeros(1, dtype=np.int64))
+            self._last_cmd[st.n_p + j] = clip_speed(u[0], u[1], self.scenario_now.robot.speed_limit)
         self.agents = list(self.possible_agents)
         self._done_bonus = False
         self._done_contact = False

@@ -32,6 +32,10 @@ class MescPolicy:
         self.esc = sc.controller
         idx = env.possible_agents.index(agent)
         self.target = sc.pursuers[idx].target
+        # fellow pursuers in observation order; those of other groups count as obstacles
+        self.same = [
+            sc.pursuers[j].target == self.target for j in range(len(sc.pursuers)) if j != idx
+        ]
         self.n_p, self.n_e, self.n_o = env.counts
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
@@ -46,9 +50,12 @@ class MescPolicy:
             q = base + layout.MATE * j
             if obs[q + 4] > 0.5:
                 dx, dy = -obs[q], -obs[q + 1]
-                g = attraction_repulsion(math.sqrt(dx * dx + dy * dy), c.delta_ij)
-                gx += c.k_aa * dx * g
-                gy += c.k_aa * dy * g
+                if self.same[j]:
+                    g = c.k_aa * attraction_repulsion(math.sqrt(dx * dx + dy * dy), c.delta_ij)
+                else:
+                    g = c.k_ao * attraction_repulsion(math.sqrt(dx * dx + dy * dy), c.delta_ik)
+                gx += dx * g
+                gy += dy * g
         base += layout.MATE * (self.n_p - 1)
         for k in range(self.n_o):
             q = base + layout.OBSTACLE * k
@@ -65,16 +72,37 @@ class MescPolicy:
 
 
 class MotionPolicy:
-    """An evader following its scenario motion (the velocity schedule at the env's time)."""
+    """An evader following its scenario's strategy (:mod:`mesc.evaders`): its schedule,
+    waypoints or flee rule, computed from the current state exactly as the engine does."""
 
     def __init__(self, env, agent: str) -> None:
         self.env = env
-        self.motion = env.scenario_now.evaders[
-            env.possible_agents.index(agent) - env.counts[0]
-        ].motion
+        self.e = env.possible_agents.index(agent) - env.counts[0]
+        self.wp_idx = np.zeros(1, dtype=np.int64)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return np.array(self.motion.at(self.env.time + 1e-9 * self.env.dt), dtype=np.float64)
+        env = self.env
+        if env.time == 0.0:  # a new episode
+            self.wp_idx[0] = 0
+        return strategy_command(env, self.e, self.wp_idx)
+
+
+def strategy_command(env, e: int, wp_idx: np.ndarray) -> np.ndarray:
+    """Command (m/s, before the speed limit) of evader ``e`` under its strategy at the env's
+    time; ``wp_idx`` (1,) is its waypoint counter, advanced here."""
+    from ..evaders import evader_command
+
+    st = env._stepper
+    b = st.batch
+    motion = env.scenario_now.evaders[e].motion
+    vx, vy = motion.at(env.time + 1e-9 * env.dt)
+    return np.array(
+        evader_command(
+            b.evader_kind[0, e], b.evader_par[0, e], b.waypoints[0, e], b.waypoints_n[0, e],
+            wp_idx, st.n_p + e, st.state, st.n_p, vx, vy,
+        ),
+        dtype=np.float64,
+    )  # fmt: skip
 
 
 class RandomPolicy:
