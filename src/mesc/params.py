@@ -27,7 +27,8 @@ P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX, P_EULER, P_DIV_TURN = ra
 P_GATE_W, P_ATT_LIM, P_BAR_K, P_BAR_R, P_SWIRL, P_ROBUST = range(29, 35)
 P_ALLOC_RULE, P_ALLOC_PERIOD = range(35, 37)
 P_TRUE_ESC, P_TE_AMP, P_TE_FREQ, P_TE_SPREAD, P_TE_HP, P_TE_LP = range(37, 43)
-N_PARAMS = 43
+P_CENTER, P_BAR_SOFT, P_TIE = range(43, 46)
+N_PARAMS = 46
 
 MODELS = ("full", "reduced")
 INTEGRATORS = ("rk4", "euler")
@@ -157,6 +158,11 @@ class EscParams(_Params):
         Used by ``kind = "robust"`` only (:mod:`mesc.robust`, not in the paper): width of the
         smooth gates (m), limit of the target attraction (m/s), barrier gain (m^2/s) and
         range (m), tangential share of the obstacle push.
+    centering_gain, barrier_softening, tie_speed : float
+        Also ``kind = "robust"`` only: stiffness of the linear spring ``centering_gain
+        (d - delta_it)`` added to the target term (1/s), the offset (m) added to the gap in
+        the barrier ``1/(gap + barrier_softening)``, which bounds the push and its slope,
+        and the tangential command speed (m/s) over which the swirl's side blends.
     dither_amplitude, dither_frequency, frequency_spread, highpass, lowpass
         Used by ``kind = "true_esc"`` only (:mod:`mesc.true_esc`, not in the paper): dither
         radius (m), base frequency (rad/s), per-pursuer frequency increment (fraction),
@@ -174,11 +180,14 @@ class EscParams(_Params):
     d_range: float = 7.2
     r_obs: float = 7.55
     target_velocity: str = "command"
-    gate_width: float = 1.0
-    attraction_limit: float = 1.0
+    gate_width: float = 2.0
+    attraction_limit: float = 2.5
     barrier_gain: float = 1.0
     barrier_range: float = 2.0
-    swirl: float = 0.3
+    swirl: float = 0.6
+    centering_gain: float = 0.5
+    barrier_softening: float = 0.25
+    tie_speed: float = 0.2
     dither_amplitude: float = 0.5
     dither_frequency: float = 1.0
     frequency_spread: float = 0.15
@@ -191,6 +200,9 @@ class EscParams(_Params):
             v.positive(f"controller.{name}", getattr(self, name))
         v.non_negative("controller.barrier_gain", self.barrier_gain)
         v.non_negative("controller.swirl", self.swirl)
+        v.non_negative("controller.centering_gain", self.centering_gain)
+        v.positive("controller.barrier_softening", self.barrier_softening)
+        v.positive("controller.tie_speed", self.tie_speed)
         for name in ("dither_amplitude", "dither_frequency", "highpass", "lowpass"):
             v.positive(f"controller.{name}", getattr(self, name))
         v.non_negative("controller.frequency_spread", self.frequency_spread)
@@ -299,6 +311,9 @@ def pack(
     p[P_BAR_K] = esc.barrier_gain
     p[P_BAR_R] = esc.barrier_range
     p[P_SWIRL] = esc.swirl
+    p[P_CENTER] = esc.centering_gain
+    p[P_BAR_SOFT] = esc.barrier_softening
+    p[P_TIE] = esc.tie_speed
     p[P_TRUE_ESC] = 1.0 if esc.kind == "true_esc" else 0.0
     p[P_TE_AMP] = esc.dither_amplitude
     p[P_TE_FREQ] = esc.dither_frequency
@@ -351,6 +366,9 @@ def unpack_esc(p: np.ndarray) -> EscParams:
         barrier_gain=float(p[P_BAR_K]),
         barrier_range=float(p[P_BAR_R]),
         swirl=float(p[P_SWIRL]),
+        centering_gain=float(p[P_CENTER]),
+        barrier_softening=float(p[P_BAR_SOFT]),
+        tie_speed=float(p[P_TIE]),
         dither_amplitude=float(p[P_TE_AMP]),
         dither_frequency=float(p[P_TE_FREQ]),
         frequency_spread=float(p[P_TE_SPREAD]),

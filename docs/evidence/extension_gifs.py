@@ -1,0 +1,16 @@
+"""Write the GIFs of docs/extensions.md (smaller than `mesc run --animate` writes).
+
+    python docs/evidence/extension_gifs.py
+"""
+
+from pathlib import Path
+
+import mesc
+
+HERE = Path(__file__).resolve().parents[1] / "extensions"
+ROOT = Path(__file__).resolve().parents[2]
+
+for name in ("two_evaders", "flee", "moving_obstacles"):
+    result = mesc.run_scenario(str(ROOT / "examples" / f"{name}.toml"))
+    result.animate(str(HERE / f"{name}.gif"), fps=12, seconds_per_frame=2.0, dpi=50)
+    print(name, result.metrics()["encircled"], (HERE / f"{name}.gif").stat().st_size // 1024, "KiB")
