@@ -352,3 +352,36 @@ def test_encircle_time_per_evader():
 
     assert inside(k) and not inside(k - 1)
     assert all(inside(kk) for kk in range(k, len(res.t)))
+
+
+def test_two_evader_example_sweep_and_metrics_per_evader(tmp_path):
+    """The shipped example: both evaders end encircled, metrics.json names each group, and a
+    sweep of a random variant writes per-evader columns equal to single runs."""
+    from mesc.scenario_file import load_scenario
+    from mesc.sweep import SweepSpec, game_seed, load_results, run_sweep
+    from mesc.world import RandomSpec
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    sc = load_scenario(root / "examples" / "two_evaders.toml")
+    m = simulate(sc, record_every=0).metrics()
+    assert m["encircled"] and [e["encircled"] for e in m["evaders"]] == [True, True]
+    groups = [set(e["pursuers"]) for e in m["evaders"]]
+    assert len(groups[0]) == len(groups[1]) == 3 and not groups[0] & groups[1]
+    # a random variant, short: drawn pursuers 1-5
+    short = sc.replace(
+        simulation=sc.simulation.replace(duration=3.0),
+        random=RandomSpec(pursuers=(1, 2, 3, 4, 5), pursuer_box=((-20.0, 20.0), (-15.0, 10.0))),
+    )
+    run_sweep(SweepSpec(short, count=4, seed=3, chunk_size=2), tmp_path / "sw")
+    df = load_results(tmp_path / "sw")
+    for r in (0, 3):
+        res = simulate(short.realize(game_seed(3, r)), record_every=0)
+        for e in (0, 1):
+            want = res.encircle_t_evader[0, e]
+            got = df.loc[r, f"time_to_encircle_e{e}_s"]
+            assert (np.isnan(want) and np.isnan(got)) or got == want
+            assert bool(df.loc[r, f"encircled_e{e}"]) == bool(np.isfinite(want))
+        for i in range(6):  # final distance to the evader of the final group
+            ev = 6 + res.group_final[0, i]
+            d = np.linalg.norm(res.final_state[0, i, :2] - res.final_state[0, ev, :2])
+            assert df.loc[r, f"final_pe_{i}_m"] == pytest.approx(d, abs=1e-12)

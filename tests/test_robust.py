@@ -56,9 +56,7 @@ def test_robust_command_is_continuous_where_the_faithful_one_jumps(kind):
             pos = np.array([[0.0, 0.0], [0.0, d], target])
             group = np.array([0, 0 if kind == "pair" else 1])
             out.append(_command(pos, group=group))
-            faithful.append(
-                esc_gradient(0, pos, 2, group, 40.0, 0.0, np.zeros((0, 2)), 0, P)
-            )
+            faithful.append(esc_gradient(0, pos, 2, group, 40.0, 0.0, np.zeros((0, 2)), 0, P))
     assert np.linalg.norm(out[1] - out[0]) < 1e-5
     jump = ESC.k * np.linalg.norm(np.subtract(faithful[1], faithful[0]))
     assert jump > 1e-2  # the step of K^mod / K^obs in eq. (30)-(31)

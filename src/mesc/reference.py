@@ -128,11 +128,28 @@ def _esc(
 def run_reference(sc: Scenario, n_steps: int | None = None) -> np.ndarray:
     """Simulate one game in plain Python.
 
+    It covers the paper: standard and modified ESC, evaders on velocity schedules, fixed
+    targets (with several evaders, other groups as obstacles).  The extensions (robust and
+    true ESC, evader strategies, balanced allocation) are tested against hand-computed
+    references of their own and are refused here rather than silently run as the paper's law.
+
     Returns
     -------
     ndarray, shape (n_steps + 1, R, 6)
         Native states at every sample (the layout of :class:`mesc.engine.Result.state`).
     """
+    from .errors import ParameterError
+
+    if sc.controller.kind not in ("standard", "modified"):
+        raise ParameterError(
+            f"the reference loop implements `controller.kind` 'standard' or 'modified', "
+            f"got {sc.controller.kind!r}"
+        )
+    if sc.allocation.rule != "fixed" or any(e.strategy is not None for e in sc.evaders):
+        raise ParameterError(
+            "the reference loop implements fixed targets and scheduled evaders only "
+            "(no `allocation.rule` 'balanced', no evader strategy)"
+        )
     sim = sc.simulation
     full = sim.model == "full"
     dt = sim.dt

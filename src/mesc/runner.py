@@ -25,9 +25,13 @@ def describe(sc: Scenario) -> str:
     drawn = ""
     if sc.random is not None:
         drawn = f", random: {len(sc.random.pursuers)} pursuer(s) and {sc.random.obstacles} obstacle(s) drawn"
+    if sc.allocation.rule != "fixed":
+        drawn += f", allocation {sc.allocation.rule} every {sc.allocation.period:g} s"
+    moving = sum(1 for o in sc.obstacles if o.velocity != (0.0, 0.0))
+    moving_txt = f" ({moving} moving)" if moving else ""
     return (
         f"{sc.name} ({sc.kind}): {len(sc.pursuers)} pursuer(s), {len(sc.evaders)} evader(s), "
-        f"{len(sc.obstacles)} obstacle(s){drawn}; controller {sc.controller.kind}, model "
+        f"{len(sc.obstacles)} obstacle(s){moving_txt}{drawn}; controller {sc.controller.kind}, model "
         f"{sc.simulation.model}, {sc.simulation.duration:g} s at dt = {sc.simulation.dt:g} s"
     )
 

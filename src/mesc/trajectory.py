@@ -81,6 +81,15 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
             ),
         },
     )
+    if result.group is not None and result.group.shape[1] == result.t.size:
+        # evader chased (index), per robot; -1 for the evaders themselves
+        grp = np.full((result.t.size, batch.n_robots), -1, dtype=np.int64)
+        grp[:, : batch.n_pursuers] = result.group[b]
+        ds["target"] = (
+            ("time", "robot"),
+            grp,
+            {"units": "1", "long_name": "evader index chased (mesc.allocation); -1: evader"},
+        )
     k = batch.obs_pos.shape[1]
     if k:
         obs = batch.obs_pos[b][None] + result.t[:, None, None] * batch.obs_vel[b][None]
