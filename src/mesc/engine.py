@@ -69,7 +69,22 @@ MIN_PP, MIN_PE, MIN_PO = 0, 1, 2
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _update_minima(st, n_p, n_r, obs, obs_r, n_o, body, t, mins, mins_t, contact_t):
+    """Fold this sample's squared distances into the running minima and first contacts.
+
+    Each category's minimum is accumulated in a register and stored once (a load-compare-
+    store on ``mins`` per pair was a fifth of the step); contacts are looked for only until
+    the first one of the category is found.
+    """
     contact_pp = 4.0 * body * body
+    m_pp = mins[MIN_PP]
+    m_pe = mins[MIN_PE]
+    m_po = mins[MIN_PO]
+    look_pp = math.isnan(contact_t[MIN_PP])
+    look_pe = math.isnan(contact_t[MIN_PE])
+    look_po = math.isnan(contact_t[MIN_PO])
+    hit_pp = False
+    hit_pe = False
+    hit_po = False
     for i in range(n_p):
         xi = st[i, 0]
         yi = st[i, 1]
@@ -77,30 +92,36 @@ def _update_minima(st, n_p, n_r, obs, obs_r, n_o, body, t, mins, mins_t, contact
             dx = xi - st[j, 0]
             dy = yi - st[j, 1]
             d2 = dx * dx + dy * dy
-            if d2 < mins[MIN_PP]:
-                mins[MIN_PP] = d2
-                mins_t[MIN_PP] = t
-            if d2 < contact_pp and math.isnan(contact_t[MIN_PP]):
-                contact_t[MIN_PP] = t
+            m_pp = min(m_pp, d2)
+            hit_pp |= d2 < contact_pp
         for j in range(n_p, n_r):
             dx = xi - st[j, 0]
             dy = yi - st[j, 1]
             d2 = dx * dx + dy * dy
-            if d2 < mins[MIN_PE]:
-                mins[MIN_PE] = d2
-                mins_t[MIN_PE] = t
-            if d2 < contact_pp and math.isnan(contact_t[MIN_PE]):
-                contact_t[MIN_PE] = t
+            m_pe = min(m_pe, d2)
+            hit_pe |= d2 < contact_pp
         for k in range(n_o):
             dx = xi - obs[k, 0]
             dy = yi - obs[k, 1]
             d2 = dx * dx + dy * dy
-            if d2 < mins[MIN_PO]:
-                mins[MIN_PO] = d2
-                mins_t[MIN_PO] = t
+            m_po = min(m_po, d2)
             reach = obs_r[k] + body
-            if d2 < reach * reach and math.isnan(contact_t[MIN_PO]):
-                contact_t[MIN_PO] = t
+            hit_po |= d2 < reach * reach
+    if m_pp < mins[MIN_PP]:
+        mins[MIN_PP] = m_pp
+        mins_t[MIN_PP] = t
+    if m_pe < mins[MIN_PE]:
+        mins[MIN_PE] = m_pe
+        mins_t[MIN_PE] = t
+    if m_po < mins[MIN_PO]:
+        mins[MIN_PO] = m_po
+        mins_t[MIN_PO] = t
+    if look_pp and hit_pp:
+        contact_t[MIN_PP] = t
+    if look_pe and hit_pe:
+        contact_t[MIN_PE] = t
+    if look_po and hit_po:
+        contact_t[MIN_PO] = t
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -141,6 +162,16 @@ def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
         if _group_encircled(st, n_p, target, e, pe_lo2, pe_hi2, pp_lo2, pp_hi2) == 0:
             return False
     return True
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _encircle_times(b, t, dt, last_out, last_out_e, encircle_t, encircle_te):
+    """Times to encircle at the last sample ``t``: from the sample after the last one
+    outside the tolerances (``last_out``, -1 if none), NaN if ``t`` itself was outside."""
+    encircle_t[b] = (last_out + dt if last_out >= 0.0 else 0.0) if last_out < t else math.nan
+    for e in range(last_out_e.shape[0]):
+        te = last_out_e[e]
+        encircle_te[b, e] = (te + dt if te >= 0.0 else 0.0) if te < t else math.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -255,6 +286,7 @@ def _run_game(
     last_out = -1.0
     last_out_e = np.full(n_e, -1.0)
     body = p[P_BODY_R]
+    obs_rb, mins_b, mins_tb, contact_tb = obs_r[b], mins[b], mins_t[b], contact_t[b]
     for k in range(n_steps + 1):
         t = k * dt
         if balanced and t >= next_alloc - 1e-9 * dt:  # mesc.allocation, rule "balanced"
@@ -263,7 +295,7 @@ def _run_game(
         for o in range(n_o):
             obs[o, 0] = obs_pos[b, o, 0] + obs_vel[b, o, 0] * t
             obs[o, 1] = obs_pos[b, o, 1] + obs_vel[b, o, 1] * t
-        _update_minima(st, n_p, n_r, obs, obs_r[b], n_o, body, t, mins[b], mins_t[b], contact_t[b])
+        _update_minima(st, n_p, n_r, obs, obs_rb, n_o, body, t, mins_b, mins_tb, contact_tb)
         all_in = n_p > 0
         for e in range(n_e):
             ok = _group_encircled(st, n_p, grp, e, pe_lo2, pe_hi2, pp_lo2, pp_hi2)
@@ -271,20 +303,19 @@ def _run_game(
                 last_out_e[e] = t
                 if ok == 0:
                     all_in = False
-            te = last_out_e[e]
-            encircle_te[b, e] = (te + dt if te >= 0.0 else 0.0) if te < t else math.nan
         if not all_in:
             last_out = t
-        # encircled from the sample after the last one outside the tolerances, to the end
-        encircle_t[b] = (last_out + dt if last_out >= 0.0 else 0.0) if last_out < t else math.nan
         # 1. evader commands: schedules and strategies (mesc.evaders)
         for e in range(n_e):
             while seg[e] + 1 < sched_n[b, e] and sched_t[b, e, seg[e] + 1] <= t + 1e-9 * dt:
                 seg[e] += 1
-            vx, vy = evader_command(
-                ev_kind[b, e], ev_par[b, e], wps[b, e], wps_n[b, e], wp_idx[e : e + 1],
-                n_p + e, st, n_p, sched_v[b, e, seg[e], 0], sched_v[b, e, seg[e], 1],
-            )  # fmt: skip
+            vx = sched_v[b, e, seg[e], 0]
+            vy = sched_v[b, e, seg[e], 1]
+            if ev_kind[b, e] != 0:  # a strategy; the paper's schedule needs no call
+                vx, vy = evader_command(
+                    ev_kind[b, e], ev_par[b, e], wps[b, e], wps_n[b, e], wp_idx[e : e + 1],
+                    n_p + e, st, n_p, vx, vy,
+                )  # fmt: skip
             cmd[n_p + e, 0], cmd[n_p + e, 1] = clip_speed(vx, vy, vmax)
         # 2. pursuer commands from the ESC, eq. (29)-(31)
         for i in range(n_p):
@@ -295,7 +326,7 @@ def _run_game(
                 vtx = cmd[ti, 0]
                 vty = cmd[ti, 1]
             if robust:
-                ux, uy = robust_command(i, st, n_p, grp, ti, vtx, vty, obs, obs_r[b], n_o, p)
+                ux, uy = robust_command(i, st, n_p, grp, ti, vtx, vty, obs, obs_rb, n_o, p)
                 cmd[i, 0], cmd[i, 1] = clip_speed(ux, uy, vmax)
             elif true_esc:
                 j_val = measured_potential(i, st, n_p, grp, ti, obs, n_o, p)
@@ -312,8 +343,9 @@ def _run_game(
             rec_cmd[b, kk] = cmd
             rec_tau[b, kk] = tau
             rec_grp[b, kk] = grp
-        group_final[b] = grp
         if k == n_steps:
+            _encircle_times(b, t, dt, last_out, last_out_e, encircle_t, encircle_te)
+            group_final[b] = grp
             break
         # 4. plant, torque held over the sample
         bad = _integrate(st, tau, cs, nxt, p)
@@ -327,6 +359,8 @@ def _run_game(
                     rec_cmd[b, kk] = np.nan
                     rec_tau[b, kk] = np.nan
                     rec_grp[b, kk] = -1
+            _encircle_times(b, t, dt, last_out, last_out_e, encircle_t, encircle_te)
+            group_final[b] = grp
             return
 
 
