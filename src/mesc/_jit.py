@@ -7,4 +7,4 @@ from numba import njit
 #: Decorator for scalar kernels: compiled once, cached on disk, no fast-math (bit-stable).
 #: ``error_model="numpy"``: a float division by zero gives inf/nan (caught by the engine's
 #: divergence check) instead of a Python exception, which keeps branches out of the loops.
-kernel = njit(cache=True, nogil=True, error_model="numpy")
+kernel = njit(cache=True, nogil=True, error_model="numpy", inline="always")

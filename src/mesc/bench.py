@@ -14,7 +14,10 @@ import time
 def run_bench(
     games: int = 2000, steps: int = 4000, reference_steps: int = 1000, repeats: int = 3
 ) -> dict:
-    """Measure both engines; return rates (scenario-steps/s), ratio and settings."""
+    """Measure the engines; return rates (scenario-steps/s), ratio and settings.
+
+    The lane-major loop is what ``simulate`` and sweeps use for this game; the per-game
+    kernel is what runs recorded games and the extensions."""
     import numba
 
     from .engine import simulate
@@ -29,12 +32,18 @@ def run_bench(
     t0 = time.perf_counter()
     simulate(batch, check=False)  # compile (or load the cache) and warm up
     warm = time.perf_counter() - t0
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        simulate(batch, check=False)
-        best = min(best, time.perf_counter() - t0)
-    engine_rate = games * steps / best
+    simulate(batch, check=False, lanes=False)
+
+    def best_of(lanes: bool) -> float:
+        best = float("inf")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            simulate(batch, check=False, lanes=lanes)
+            best = min(best, time.perf_counter() - t0)
+        return games * steps / best
+
+    engine_rate = best_of(True)
+    per_game_rate = best_of(False)
     ref_game = base.realize(0).replace(
         simulation=base.simulation.replace(duration=reference_steps * dt)
     )
@@ -47,6 +56,7 @@ def run_bench(
     return {
         "game": "PEG_random (3 pursuers, 1 evader, 10 obstacles, dt 5 ms, full model)",
         "engine_scenario_steps_per_s": engine_rate,
+        "per_game_scenario_steps_per_s": per_game_rate,
         "reference_scenario_steps_per_s": ref_rate,
         "ratio": engine_rate / ref_rate,
         "engine_games": games,
@@ -66,9 +76,10 @@ def format_bench(r: dict) -> str:
             f"threads: {r['threads']} (cpus: {r['cpus']})",
             "| engine | scenario-steps/s | measured on |",
             "|---|---|---|",
-            f"| compiled batch (numba) | {r['engine_scenario_steps_per_s'] / 1e6:.2f} M | {r['engine_games']} games x {r['engine_steps']} steps, best of 3 |",
+            f"| compiled batch, lane-major (numba, mesc.lanes) | {r['engine_scenario_steps_per_s'] / 1e6:.2f} M | {r['engine_games']} games x {r['engine_steps']} steps, best of 3 |",
+            f"| compiled batch, per game (numba, mesc.engine) | {r['per_game_scenario_steps_per_s'] / 1e6:.2f} M | the same games |",
             f"| plain-Python loop (mesc.reference) | {r['reference_scenario_steps_per_s'] / 1e3:.2f} k | 1 game x {r['reference_steps']} steps |",
-            f"| ratio | {r['ratio']:.0f}x | same process, same run |",
+            f"| ratio (lane-major / plain Python) | {r['ratio']:.0f}x | same process, same run |",
             f"first call (compile or cache load, plus one run): {r['first_call_s']:.1f} s",
         ]
     )

@@ -534,6 +534,7 @@ def simulate(
     record_every: int | None = None,
     check: bool = True,
     encircle_tolerance: tuple[float, float] = (1.0, 0.25),
+    lanes: bool | None = None,
 ) -> Result:
     """Run a batch of games in compiled code.
 
@@ -593,13 +594,38 @@ def simulate(
     status = np.zeros(bsz, dtype=np.int64)
     fail_robot = np.full(bsz, -1, dtype=np.int64)
     fail_t = np.full(bsz, np.nan)
-    _run_batch(
-        state, batch.n_pursuers, batch.target, batch.evader_kind, batch.evader_par, batch.waypoints,
-        batch.waypoints_n, batch.sched_t, batch.sched_v, batch.sched_n,
-        batch.obs_pos, batch.obs_vel, batch.obs_radius, batch.params, n_steps, int(record_every),
-        rec_state, rec_cmd, rec_tau, rec_grp, mins, mins_t, contact_t, status, fail_robot, fail_t,
-        tol, encircle_t, encircle_te, group_final,
-    )  # fmt: skip
+    from . import lanes as lane_mod
+
+    covered = lane_mod.eligible(batch, int(record_every))
+    if lanes and not covered:
+        raise ParameterError(
+            "`lanes=True` needs record_every = 0, one evader on a schedule, standard or "
+            "modified ESC, fixed targets and RK4"
+        )
+    use_lanes = covered and (lanes or (lanes is None and bsz >= lane_mod.MIN_BATCH))
+    if use_lanes:
+        lane_mod.run_lanes(
+            batch,
+            state,
+            n_steps,
+            tol,
+            mins,
+            mins_t,
+            contact_t,
+            status,
+            fail_robot,
+            fail_t,
+            encircle_t,
+        )
+        encircle_te[:, 0] = encircle_t
+    else:
+        _run_batch(
+            state, batch.n_pursuers, batch.target, batch.evader_kind, batch.evader_par,
+            batch.waypoints, batch.waypoints_n, batch.sched_t, batch.sched_v, batch.sched_n,
+            batch.obs_pos, batch.obs_vel, batch.obs_radius, batch.params, n_steps,
+            int(record_every), rec_state, rec_cmd, rec_tau, rec_grp, mins, mins_t, contact_t,
+            status, fail_robot, fail_t, tol, encircle_t, encircle_te, group_final,
+        )  # fmt: skip
     t = np.arange(n_rec) * record_every * sim.dt
     result = Result(
         t, rec_state, rec_cmd, rec_tau, state, np.sqrt(mins), mins_t, contact_t, status,

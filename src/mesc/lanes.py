@@ -1,0 +1,449 @@
+"""The simulation loop of :mod:`mesc.engine`, lane-major: blocks of games advanced together.
+
+The per-game kernel (:func:`mesc.engine._run_game`) runs one game at a time; its inner loops
+run over 4 robots and a dozen obstacles, too short for the processor's vector units.  Here a
+block of ``LANES`` games is advanced together, every array has the game ("lane") as its
+innermost axis and every loop body runs over the lanes, so the compiler vectorises it.  The
+arithmetic per game is the per-game kernel's, operation for operation, so the results are
+the same bit for bit (tested); rotations by a large angle, which the per-game kernel does
+with library trigonometry, are redone for the lanes that need them with the same scalar step.
+
+It covers the common case of sweeps, and :func:`mesc.engine.simulate` picks it by itself
+when a batch qualifies (:func:`eligible`): nothing recorded, one evader on its schedule, the
+paper's controller kinds (standard, modified), fixed targets, RK4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._trig import sincos
+from .autopilot import autopilot_torque_cs
+from .esc import clip_speed
+from .integrate import SERIES_LIMIT, rk4_step_cs, rk4_step_series
+from .params import (
+    P_A,
+    P_ALLOC_RULE,
+    P_BODY_R,
+    P_DIJ,
+    P_DIK,
+    P_DIT,
+    P_DIV_SPEED,
+    P_DIV_TURN,
+    P_DRANGE,
+    P_DT,
+    P_EULER,
+    P_HALF_W,
+    P_INERTIA,
+    P_K1,
+    P_K2,
+    P_K3,
+    P_K4,
+    P_KAA,
+    P_KAO,
+    P_KAT,
+    P_KESC,
+    P_KWAY,
+    P_MASS,
+    P_MODEL_FULL,
+    P_ROBS,
+    P_ROBUST,
+    P_TRUE_ESC,
+    P_TV_MEASURED,
+    P_VMAX,
+    P_WHEEL_R,
+    P_WMAX,
+)
+
+#: Games per block (a few vector registers of float64 per array).
+LANES = 32
+#: Fewest games for which the lane-major loop is used automatically.
+MIN_BATCH = 16
+
+
+def eligible(batch, record_every: int) -> bool:
+    """Whether :func:`run_lanes` can run ``batch`` (see the module docstring)."""
+    p = batch.params
+    return bool(
+        record_every == 0
+        and batch.n_pursuers > 0
+        and batch.n_robots - batch.n_pursuers == 1
+        and np.all(batch.evader_kind == 0)
+        and np.all(p[:, P_ROBUST] == 0.0)
+        and np.all(p[:, P_TRUE_ESC] == 0.0)
+        and np.all(p[:, P_ALLOC_RULE] == 0.0)
+        and np.all(p[:, P_EULER] == 0.0)
+        and (np.all(p[:, P_TV_MEASURED] == 0.0) or np.all(p[:, P_MODEL_FULL] == 1.0))
+    )
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _restore(new, old, active):
+    """``new[:, lane] = old[:, lane]`` for the lanes that are no longer live."""
+    for r in range(new.shape[0]):
+        for ln in range(new.shape[1]):
+            new[r, ln] = new[r, ln] if active[ln] else old[r, ln]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _block(
+    b0, nl, state, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params, n_p, n_steps,
+    enc_tol, mins, mins_t, contact_t, status, fail_robot, fail_t, encircle_t,
+):  # fmt: skip
+    n_r = state.shape[1]
+    n_o = obs_pos.shape[1]
+    e_row = n_p  # the one evader
+    # lane-major copies: entity axes first, lanes last
+    # the state, one array per component (x, y, theta, then the velocities), robots x lanes
+    X0 = np.empty((n_r, nl))
+    X1 = np.empty((n_r, nl))
+    X2 = np.empty((n_r, nl))
+    X3 = np.empty((n_r, nl))
+    X4 = np.empty((n_r, nl))
+    X5 = np.empty((n_r, nl))
+    for r in range(n_r):
+        for ln in range(nl):
+            X0[r, ln] = state[b0 + ln, r, 0]
+            X1[r, ln] = state[b0 + ln, r, 1]
+            X2[r, ln] = state[b0 + ln, r, 2]
+            X3[r, ln] = state[b0 + ln, r, 3]
+            X4[r, ln] = state[b0 + ln, r, 4]
+            X5[r, ln] = state[b0 + ln, r, 5]
+    P = np.empty((params.shape[1], nl))
+    for q in range(params.shape[1]):
+        for ln in range(nl):
+            P[q, ln] = params[b0 + ln, q]
+    O0 = np.empty((n_o, 2, nl))
+    OV = np.empty((n_o, 2, nl))
+    OR = np.empty((n_o, nl))
+    for o in range(n_o):
+        for ln in range(nl):
+            O0[o, 0, ln] = obs_pos[b0 + ln, o, 0]
+            O0[o, 1, ln] = obs_pos[b0 + ln, o, 1]
+            OV[o, 0, ln] = obs_vel[b0 + ln, o, 0]
+            OV[o, 1, ln] = obs_vel[b0 + ln, o, 1]
+            OR[o, ln] = obs_r[b0 + ln, o]
+    OB = np.empty((n_o, 2, nl))
+    # every array a loop writes is an allocation of its own: rows of one array written in
+    # the same loop look possibly overlapping to the compiler, which then does not vectorise
+    CC = np.empty((n_r, nl))
+    SN = np.empty((n_r, nl))
+    U0 = np.empty((n_r, nl))
+    U1 = np.empty((n_r, nl))
+    T0 = np.empty((n_r, nl))
+    T1 = np.empty((n_r, nl))
+    N0 = np.empty((n_r, nl))
+    N1 = np.empty((n_r, nl))
+    N2 = np.empty((n_r, nl))
+    N3 = np.empty((n_r, nl))
+    N4 = np.empty((n_r, nl))
+    N5 = np.empty((n_r, nl))
+    GX = np.empty(nl)
+    GY = np.empty(nl)
+    BIG = np.empty((n_r, nl))
+    m_min = np.empty((3, nl))
+    m_t = np.empty((3, nl))
+    c_t = np.empty((3, nl))
+    H0 = np.empty(nl, dtype=np.bool_)
+    H1 = np.empty(nl, dtype=np.bool_)
+    H2 = np.empty(nl, dtype=np.bool_)
+    ok = np.empty(nl, dtype=np.bool_)
+    acc_pp = np.empty(nl)
+    acc_pe = np.empty(nl)
+    acc_po = np.empty(nl)
+    # squared distances of this sample, shared by the minima, the encirclement and the ESC
+    DPP = np.empty((n_p, n_p, nl))
+    DPE = np.empty((n_p, nl))
+    DPO = np.empty((n_p, max(n_o, 1), nl))
+    NEAR = np.empty(nl)
+    FB = np.empty(nl, dtype=np.int64)
+    active = np.ones(nl, dtype=np.bool_)
+    last_out = np.full(nl, -1.0)
+    t_end = np.zeros(nl)
+    seg = np.zeros(nl, dtype=np.int64)
+    for q in range(3):
+        for ln in range(nl):
+            m_min[q, ln] = mins[b0 + ln, q]
+            m_t[q, ln] = mins_t[b0 + ln, q]
+            c_t[q, ln] = contact_t[b0 + ln, q]
+    # settings shared by the batch (equal simulation settings)
+    dt = params[b0, P_DT]
+    full = params[b0, P_MODEL_FULL] > 0.5
+    measured = params[b0, P_TV_MEASURED] > 0.5
+    div2 = params[b0, P_DIV_SPEED] * params[b0, P_DIV_SPEED]
+    divw2 = params[b0, P_DIV_TURN] * params[b0, P_DIV_TURN]
+    n_live = nl
+    for k in range(n_steps + 1):
+        t = k * dt
+        for o in range(n_o):
+            for ln in range(nl):
+                OB[o, 0, ln] = O0[o, 0, ln] + OV[o, 0, ln] * t
+                OB[o, 1, ln] = O0[o, 1, ln] + OV[o, 1, ln] * t
+        # online minima and first contacts (engine._update_minima)
+        for ln in range(nl):
+            H0[ln] = False
+            H1[ln] = False
+            H2[ln] = False
+        for ln in range(nl):
+            acc_pp[ln] = m_min[0, ln]
+            acc_pe[ln] = m_min[1, ln]
+            acc_po[ln] = m_min[2, ln]
+        for i in range(n_p):
+            for j in range(i + 1, n_p):
+                for ln in range(nl):
+                    dx = X0[i, ln] - X0[j, ln]
+                    dy = X1[i, ln] - X1[j, ln]
+                    d2 = dx * dx + dy * dy
+                    DPP[i, j, ln] = d2
+                    acc_pp[ln] = min(acc_pp[ln], d2)
+                    body = P[P_BODY_R, ln]
+                    H0[ln] |= d2 < 4.0 * body * body
+            for ln in range(nl):
+                dx = X0[i, ln] - X0[e_row, ln]
+                dy = X1[i, ln] - X1[e_row, ln]
+                d2 = dx * dx + dy * dy
+                DPE[i, ln] = d2
+                acc_pe[ln] = min(acc_pe[ln], d2)
+                body = P[P_BODY_R, ln]
+                H1[ln] |= d2 < 4.0 * body * body
+            for o in range(n_o):
+                for ln in range(nl):
+                    dx = X0[i, ln] - OB[o, 0, ln]
+                    dy = X1[i, ln] - OB[o, 1, ln]
+                    d2 = dx * dx + dy * dy
+                    DPO[i, o, ln] = d2
+                    acc_po[ln] = min(acc_po[ln], d2)
+                    reach = OR[o, ln] + P[P_BODY_R, ln]
+                    H2[ln] |= d2 < reach * reach
+        for ln in range(nl):
+            if active[ln]:
+                if acc_pp[ln] < m_min[0, ln]:
+                    m_min[0, ln] = acc_pp[ln]
+                    m_t[0, ln] = t
+                if acc_pe[ln] < m_min[1, ln]:
+                    m_min[1, ln] = acc_pe[ln]
+                    m_t[1, ln] = t
+                if acc_po[ln] < m_min[2, ln]:
+                    m_min[2, ln] = acc_po[ln]
+                    m_t[2, ln] = t
+                if H0[ln] and math.isnan(c_t[0, ln]):
+                    c_t[0, ln] = t
+                if H1[ln] and math.isnan(c_t[1, ln]):
+                    c_t[1, ln] = t
+                if H2[ln] and math.isnan(c_t[2, ln]):
+                    c_t[2, ln] = t
+        # encirclement (engine._group_encircled, one group)
+        for ln in range(nl):
+            ok[ln] = True
+        for i in range(n_p):
+            for ln in range(nl):
+                pe_lo = max(P[P_DIT, ln] - enc_tol[0], 0.0)
+                pe_hi = P[P_DIT, ln] + enc_tol[0]
+                d2 = DPE[i, ln]
+                ok[ln] &= not (d2 < pe_lo * pe_lo or d2 > pe_hi * pe_hi)
+            if n_p > 1:
+                for ln in range(nl):
+                    NEAR[ln] = math.inf
+                for j in range(n_p):
+                    if j == i:
+                        continue
+                    lo, hi = min(i, j), max(i, j)
+                    for ln in range(nl):
+                        NEAR[ln] = min(NEAR[ln], DPP[lo, hi, ln])
+                for ln in range(nl):
+                    pp_lo = max(P[P_DIJ, ln] - enc_tol[1], 0.0)
+                    pp_hi = P[P_DIJ, ln] + enc_tol[1]
+                    near = NEAR[ln]
+                    ok[ln] &= not (near < pp_lo * pp_lo or near > pp_hi * pp_hi)
+        for ln in range(nl):
+            if active[ln] and not ok[ln]:
+                last_out[ln] = t
+        if k == n_steps:
+            break
+        # 1. the evader's schedule
+        for ln in range(nl):
+            b = b0 + ln
+            while seg[ln] + 1 < sched_n[b, 0] and sched_t[b, 0, seg[ln] + 1] <= t + 1e-9 * dt:
+                seg[ln] += 1
+            U0[e_row, ln], U1[e_row, ln] = clip_speed(
+                sched_v[b, 0, seg[ln], 0], sched_v[b, 0, seg[ln], 1], P[P_VMAX, ln]
+            )
+        # 2. pursuers: eq. (29)-(31) (esc.esc_gradient, esc.esc_command), one group
+        for i in range(n_p):
+            for ln in range(nl):
+                dx = X0[i, ln] - X0[e_row, ln]
+                dy = X1[i, ln] - X1[e_row, ln]
+                h = math.sqrt(dx * dx + dy * dy) - P[P_DIT, ln]
+                GX[ln] = P[P_KAT, ln] * dx * h
+                GY[ln] = P[P_KAT, ln] * dy * h
+            # a term whose gate is shut in every lane adds nothing: skip its square roots
+            for j in range(n_p):
+                if j == i:
+                    continue
+                seen = False
+                lo, hi = min(i, j), max(i, j)
+                for ln in range(nl):
+                    seen |= DPP[lo, hi, ln] < P[P_DRANGE, ln]
+                if not seen:
+                    continue
+                for ln in range(nl):
+                    dx = X0[i, ln] - X0[j, ln]
+                    dy = X1[i, ln] - X1[j, ln]
+                    d2 = dx * dx + dy * dy
+                    g = math.sqrt(d2) - P[P_DIJ, ln]
+                    inside = d2 < P[P_DRANGE, ln]
+                    GX[ln] = GX[ln] + P[P_KAA, ln] * dx * g if inside else GX[ln]
+                    GY[ln] = GY[ln] + P[P_KAA, ln] * dy * g if inside else GY[ln]
+            for o in range(n_o):
+                seen = False
+                for ln in range(nl):
+                    seen |= DPO[i, o, ln] < P[P_ROBS, ln]
+                if not seen:
+                    continue
+                for ln in range(nl):
+                    dx = X0[i, ln] - OB[o, 0, ln]
+                    dy = X1[i, ln] - OB[o, 1, ln]
+                    d2 = dx * dx + dy * dy
+                    g = math.sqrt(d2) - P[P_DIK, ln]
+                    inside = d2 < P[P_ROBS, ln]
+                    GX[ln] = GX[ln] + P[P_KAO, ln] * dx * g if inside else GX[ln]
+                    GY[ln] = GY[ln] + P[P_KAO, ln] * dy * g if inside else GY[ln]
+            for ln in range(nl):
+                if measured:  # full model: the earth velocity is the state (robot.earth_velocity)
+                    vtx = X3[e_row, ln]
+                    vty = X4[e_row, ln]
+                else:
+                    vtx = U0[e_row, ln]
+                    vty = U1[e_row, ln]
+                k_esc = P[P_KESC, ln]
+                U0[i, ln], U1[i, ln] = clip_speed(
+                    vtx - k_esc * GX[ln], vty - k_esc * GY[ln], P[P_VMAX, ln]
+                )
+        # 3. autopilot torques (engine._torques)
+        for r in range(n_r):
+            for ln in range(nl):
+                s_, c_ = sincos(X2[r, ln])
+                CC[r, ln] = c_
+                SN[r, ln] = s_
+                if full:
+                    v = X3[r, ln] * c_ + X4[r, ln] * s_
+                    w = X5[r, ln]
+                else:
+                    v = X3[r, ln]
+                    w = X4[r, ln]
+                T0[r, ln], T1[r, ln] = autopilot_torque_cs(
+                    X0[r, ln], X1[r, ln], c_, s_, v, w, U0[r, ln], U1[r, ln],
+                    P[P_K1, ln], P[P_K2, ln], P[P_K3, ln], P[P_K4, ln], P[P_KWAY, ln], dt,
+                    P[P_WMAX, ln], P[P_MASS, ln], P[P_A, ln], P[P_INERTIA, ln], P[P_WHEEL_R, ln],
+                    P[P_HALF_W, ln],
+                )  # fmt: skip
+        # 4. plant (engine._integrate): RK4 by series rotations, redone where too large
+        for r in range(n_r):
+            for ln in range(nl):
+                m = P[P_MASS, ln]
+                a = P[P_A, ln]
+                inv_j = 1.0 / (P[P_INERTIA, ln] + m * a * a)
+                inv_r = 1.0 / P[P_WHEEL_R, ln]
+                (
+                    N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln], BIG[r, ln],
+                ) = rk4_step_series(
+                    X0[r, ln], X1[r, ln], X2[r, ln], X3[r, ln], X4[r, ln], X5[r, ln],
+                    CC[r, ln], SN[r, ln], T0[r, ln], T1[r, ln], dt, m, a, inv_j, inv_r,
+                    P[P_HALF_W, ln], full,
+                )  # fmt: skip
+        for r in range(n_r):
+            for ln in range(nl):
+                if BIG[r, ln] >= SERIES_LIMIT:
+                    m = P[P_MASS, ln]
+                    a = P[P_A, ln]
+                    (N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln]) = rk4_step_cs(
+                        X0[r, ln], X1[r, ln], X2[r, ln], X3[r, ln], X4[r, ln],
+                        X5[r, ln], CC[r, ln], SN[r, ln], T0[r, ln], T1[r, ln], dt,
+                        m, a, 1.0 / (P[P_INERTIA, ln] + m * a * a), 1.0 / P[P_WHEEL_R, ln],
+                        P[P_HALF_W, ln], full,
+                    )  # fmt: skip
+        # blow-up check (the first robot that fails, as engine._integrate), then commit
+        for ln in range(nl):
+            FB[ln] = -1
+        for r in range(n_r):
+            for ln in range(nl):
+                if full:
+                    sp2 = N3[r, ln] * N3[r, ln] + N4[r, ln] * N4[r, ln]
+                    w2 = N5[r, ln] * N5[r, ln]
+                else:
+                    sp2 = N3[r, ln] * N3[r, ln]
+                    w2 = N4[r, ln] * N4[r, ln]
+                good = (sp2 <= div2) & (w2 <= divw2)
+                good &= math.isfinite(N0[r, ln] + N1[r, ln] + N2[r, ln])
+                FB[ln] = r if (not good and FB[ln] < 0) else FB[ln]
+        for ln in range(nl):
+            if active[ln] and FB[ln] >= 0:
+                active[ln] = False
+                n_live -= 1
+                status[b0 + ln] = 1
+                fail_robot[b0 + ln] = FB[ln]
+                fail_t[b0 + ln] = (k + 1) * dt
+                t_end[ln] = t
+        # commit by swapping buffers
+        X0, N0 = N0, X0
+        X1, N1 = N1, X1
+        X2, N2 = N2, X2
+        X3, N3 = N3, X3
+        X4, N4 = N4, X4
+        X5, N5 = N5, X5
+        if n_live < nl:  # some lanes stopped (now or before): keep their last good state
+            _restore(X0, N0, active)
+            _restore(X1, N1, active)
+            _restore(X2, N2, active)
+            _restore(X3, N3, active)
+            _restore(X4, N4, active)
+            _restore(X5, N5, active)
+        if n_live == 0:
+            break
+    t_last = n_steps * dt
+    for ln in range(nl):
+        b = b0 + ln
+        te = t_last if active[ln] else t_end[ln]
+        lo = last_out[ln]
+        encircle_t[b] = (lo + dt if lo >= 0.0 else 0.0) if lo < te else math.nan
+        for q in range(3):
+            mins[b, q] = m_min[q, ln]
+            mins_t[b, q] = m_t[q, ln]
+            contact_t[b, q] = c_t[q, ln]
+        for r in range(n_r):
+            state[b, r, 0] = X0[r, ln]
+            state[b, r, 1] = X1[r, ln]
+            state[b, r, 2] = X2[r, ln]
+            state[b, r, 3] = X3[r, ln]
+            state[b, r, 4] = X4[r, ln]
+            state[b, r, 5] = X5[r, ln]
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _run_blocks(
+    state, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params, n_p, n_steps, enc_tol,
+    mins, mins_t, contact_t, status, fail_robot, fail_t, encircle_t,
+):  # fmt: skip
+    n_b = state.shape[0]
+    n_blocks = (n_b + LANES - 1) // LANES
+    for blk in prange(n_blocks):
+        b0 = blk * LANES
+        nl = min(LANES, n_b - b0)
+        _block(
+            b0, nl, state, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params, n_p,
+            n_steps, enc_tol, mins, mins_t, contact_t, status, fail_robot, fail_t, encircle_t,
+        )  # fmt: skip
+
+
+def run_lanes(batch, state, n_steps, tol, mins, mins_t, contact_t, status, fail_robot, fail_t,
+              encircle_t):  # fmt: skip
+    """Advance ``state`` (B, R, 6) in place over ``n_steps``, filling the online outputs
+    like :func:`mesc.engine._run_batch` (nothing recorded)."""
+    _run_blocks(
+        state, batch.sched_t, batch.sched_v, batch.sched_n, batch.obs_pos, batch.obs_vel,
+        batch.obs_radius, batch.params, batch.n_pursuers, n_steps, tol, mins, mins_t,
+        contact_t, status, fail_robot, fail_t, encircle_t,
+    )  # fmt: skip

@@ -1,0 +1,91 @@
+"""The lane-major loop (mesc.lanes) gives the per-game kernel's numbers, bit for bit."""
+
+import numpy as np
+import pytest
+
+from mesc.engine import simulate
+from mesc.errors import ParameterError
+from mesc.lanes import eligible
+from mesc.scenario_file import shipped
+from mesc.sweep import game_seed
+from mesc.world import Batch
+
+FIELDS = (
+    "final_state", "minima", "minima_t", "contact_t", "status", "fail_robot", "fail_time",
+    "encircle_t", "encircle_t_evader", "group_final",
+)  # fmt: skip
+
+
+def _games(n, duration, seed=0, **sim):
+    base = shipped("PEG_random")
+    sc = base.replace(
+        simulation=base.simulation.replace(duration=duration, record_every=0, **sim)
+    )
+    return [sc.realize(game_seed(seed, i)) for i in range(n)]
+
+
+def _same(games):
+    batch = Batch.from_scenarios(games)
+    a = simulate(batch, check=False, lanes=False)
+    b = simulate(batch, check=False, lanes=True)
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    return a
+
+
+def test_random_games_identical_with_a_partial_last_block():
+    """45 games (a block of 32 and one of 13), 40 s of the paper's random game."""
+    res = _same(_games(45, 40.0))
+    assert np.isfinite(res.minima).all()
+
+
+def test_blow_ups_identical_robot_and_time():
+    """Unbounded commands blow up (interpretation section 5): same robot, time and last state."""
+    games = _games(40, 10.0, seed=1)
+    games = [
+        g.replace(robot=g.robot.replace(speed_limit=float("inf"), turn_rate_limit=float("inf")))
+        if i % 3 == 0
+        else g
+        for i, g in enumerate(games)
+    ]
+    res = _same(games)
+    assert res.status.sum() >= 10  # the unbounded ones did blow up
+
+
+def test_per_game_parameters_reduced_model_and_standard_esc():
+    """Gains and speed limits that differ per game, the reduced model, standard ESC."""
+    games = _games(20, 20.0, seed=2, model="reduced")
+    rng = np.random.default_rng(5)
+    games = [
+        g.replace(
+            controller=g.controller.replace(
+                kind="standard" if i % 2 else "modified", k_at=float(rng.uniform(5e-4, 2e-3))
+            ),
+            robot=g.robot.replace(speed_limit=float(rng.uniform(2.0, 3.0))),
+        )
+        for i, g in enumerate(games)
+    ]
+    _same(games)
+
+
+def test_measured_target_velocity_full_model():
+    games = [
+        g.replace(controller=g.controller.replace(target_velocity="measured"))
+        for g in _games(17, 15.0, seed=3)
+    ]
+    _same(games)
+
+
+def test_what_the_lanes_do_not_cover_falls_back_or_is_refused():
+    """Recording, strategies, other controller kinds: the per-game kernel; lanes=True raises."""
+    games = _games(4, 1.0)
+    batch = Batch.from_scenarios(games)
+    assert eligible(batch, 0)
+    assert not eligible(batch, 1)
+    robust = Batch.from_scenarios(
+        [g.replace(controller=g.controller.replace(kind="robust")) for g in games]
+    )
+    assert not eligible(robust, 0)
+    with pytest.raises(ParameterError, match="lanes=True"):
+        simulate(robust, record_every=0, lanes=True)
+    simulate(robust, record_every=0)  # runs, per game
