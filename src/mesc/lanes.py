@@ -159,6 +159,12 @@ def _block(
     DPE = np.empty((n_p, nl))
     DPO = np.empty((n_p, max(n_o, 1), nl))
     NEAR = np.empty(nl)
+    # reciprocals of the plant (engine._integrate computes them per sample: same values)
+    IJ = np.empty(nl)
+    IR = np.empty(nl)
+    for ln in range(nl):
+        IJ[ln] = 1.0 / (P[P_INERTIA, ln] + P[P_MASS, ln] * P[P_A, ln] * P[P_A, ln])
+        IR[ln] = 1.0 / P[P_WHEEL_R, ln]
     FB = np.empty(nl, dtype=np.int64)
     active = np.ones(nl, dtype=np.bool_)
     last_out = np.full(nl, -1.0)
@@ -345,8 +351,8 @@ def _block(
             for ln in range(nl):
                 m = P[P_MASS, ln]
                 a = P[P_A, ln]
-                inv_j = 1.0 / (P[P_INERTIA, ln] + m * a * a)
-                inv_r = 1.0 / P[P_WHEEL_R, ln]
+                inv_j = IJ[ln]
+                inv_r = IR[ln]
                 (
                     N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln], BIG[r, ln],
                 ) = rk4_step_series(
