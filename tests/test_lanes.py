@@ -18,9 +18,7 @@ FIELDS = (
 
 def _games(n, duration, seed=0, **sim):
     base = shipped("PEG_random")
-    sc = base.replace(
-        simulation=base.simulation.replace(duration=duration, record_every=0, **sim)
-    )
+    sc = base.replace(simulation=base.simulation.replace(duration=duration, record_every=0, **sim))
     return [sc.realize(game_seed(seed, i)) for i in range(n)]
 
 
