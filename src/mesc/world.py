@@ -47,6 +47,10 @@ from .params import (
 
 
 def _vec2(name: str, value) -> tuple[float, float]:
+    if type(value) is tuple and len(value) == 2:  # the common case, without NumPy (sweeps)
+        x, y = value
+        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
+            return value
     arr = np.asarray(value, dtype=float)
     if arr.shape != (2,) or not np.all(np.isfinite(arr)):
         raise ScenarioError(f"`{name}` must be two finite numbers [x, y], got {value!r}")
