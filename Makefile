@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= results
 
-.PHONY: reproduce test lint bench clean
+.PHONY: reproduce test lint bench clean clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,3 +31,6 @@ lint: $(VENV)/.installed-dev
 
 clean:
 	rm -rf $(VENV) results .pytest_cache
+
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
