@@ -39,17 +39,22 @@ def rotate_series(c, s, d):
 
 
 @kernel
+def _rotate(c, s, d, series_only):
+    if series_only or abs(d) < SERIES_LIMIT:
+        return rotate_series(c, s, d)
+    sd = math.sin(d)
+    cd = math.cos(d)
+    return c * cd - s * sd, s * cd + c * sd
+
+
+@kernel
 def rotate(c, s, d):
     """``(cos(th + d), sin(th + d))`` from ``c = cos th``, ``s = sin th`` and an increment ``d``.
 
     For ``|d| < 0.05`` rad the series are truncated after the ``d^9`` / ``d^10`` terms
     (remainder below 1e-21); larger increments call ``math.sin``/``math.cos``.
     """
-    if abs(d) < SERIES_LIMIT:
-        return rotate_series(c, s, d)
-    sd = math.sin(d)
-    cd = math.cos(d)
-    return c * cd - s * sd, s * cd + c * sd
+    return _rotate(c, s, d, False)
 
 
 @kernel
@@ -60,50 +65,18 @@ def _rhs(c, s, s3, s4, s5, tr, tl, m, a, inv_j, inv_r, hw, full):
 
 
 @kernel
-def rk4_step_cs(s0, s1, s2, s3, s4, s5, c, s, tr, tl, h, m, a, inv_j, inv_r, hw, full):
-    """:func:`rk4_step` with ``(c, s) = (cos s2, sin s2)`` known and reciprocals
-    ``inv_j = 1 / (I_c + m a^2)``, ``inv_r = 1 / R_a`` precomputed."""
+def _rk4(s0, s1, s2, s3, s4, s5, c, s, tr, tl, h, m, a, inv_j, inv_r, hw, full, series_only):
     a0, a1, a2, a3, a4, a5 = _rhs(c, s, s3, s4, s5, tr, tl, m, a, inv_j, inv_r, hw, full)
     g = 0.5 * h
-    cb, sb = rotate(c, s, g * a2)
+    cb, sb = _rotate(c, s, g * a2, series_only)
     b0, b1, b2, b3, b4, b5 = _rhs(
         cb, sb, s3 + g * a3, s4 + g * a4, s5 + g * a5, tr, tl, m, a, inv_j, inv_r, hw, full
     )
-    cc, sc = rotate(c, s, g * b2)
+    cc, sc = _rotate(c, s, g * b2, series_only)
     c0, c1, c2, c3, c4, c5 = _rhs(
         cc, sc, s3 + g * b3, s4 + g * b4, s5 + g * b5, tr, tl, m, a, inv_j, inv_r, hw, full
     )
-    cd, sd = rotate(c, s, h * c2)
-    d0, d1, d2, d3, d4, d5 = _rhs(
-        cd, sd, s3 + h * c3, s4 + h * c4, s5 + h * c5, tr, tl, m, a, inv_j, inv_r, hw, full
-    )
-    w = h / 6.0
-    return (
-        s0 + w * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
-        s1 + w * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
-        s2 + w * (a2 + 2.0 * b2 + 2.0 * c2 + d2),
-        s3 + w * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
-        s4 + w * (a4 + 2.0 * b4 + 2.0 * c4 + d4),
-        s5 + w * (a5 + 2.0 * b5 + 2.0 * c5 + d5),
-    )
-
-
-@kernel
-def rk4_step_series(s0, s1, s2, s3, s4, s5, c, s, tr, tl, h, m, a, inv_j, inv_r, hw, full):
-    """:func:`rk4_step_cs` with every heading rotation by the series (no branch, no call),
-    for vectorised loops; also returns the largest stage increment ``|d|`` (rad).  Where
-    that is below ``SERIES_LIMIT`` the result is :func:`rk4_step_cs`'s, bit for bit."""
-    a0, a1, a2, a3, a4, a5 = _rhs(c, s, s3, s4, s5, tr, tl, m, a, inv_j, inv_r, hw, full)
-    g = 0.5 * h
-    cb, sb = rotate_series(c, s, g * a2)
-    b0, b1, b2, b3, b4, b5 = _rhs(
-        cb, sb, s3 + g * a3, s4 + g * a4, s5 + g * a5, tr, tl, m, a, inv_j, inv_r, hw, full
-    )
-    cc, sc = rotate_series(c, s, g * b2)
-    c0, c1, c2, c3, c4, c5 = _rhs(
-        cc, sc, s3 + g * b3, s4 + g * b4, s5 + g * b5, tr, tl, m, a, inv_j, inv_r, hw, full
-    )
-    cd, sd = rotate_series(c, s, h * c2)
+    cd, sd = _rotate(c, s, h * c2, series_only)
     d0, d1, d2, d3, d4, d5 = _rhs(
         cd, sd, s3 + h * c3, s4 + h * c4, s5 + h * c5, tr, tl, m, a, inv_j, inv_r, hw, full
     )
@@ -118,6 +91,22 @@ def rk4_step_series(s0, s1, s2, s3, s4, s5, c, s, tr, tl, h, m, a, inv_j, inv_r,
         s5 + w * (a5 + 2.0 * b5 + 2.0 * c5 + d5),
         big,
     )
+
+
+@kernel
+def rk4_step_cs(s0, s1, s2, s3, s4, s5, c, s, tr, tl, h, m, a, inv_j, inv_r, hw, full):
+    """:func:`rk4_step` with ``(c, s) = (cos s2, sin s2)`` known and reciprocals
+    ``inv_j = 1 / (I_c + m a^2)``, ``inv_r = 1 / R_a`` precomputed."""
+    r = _rk4(s0, s1, s2, s3, s4, s5, c, s, tr, tl, h, m, a, inv_j, inv_r, hw, full, False)
+    return r[0], r[1], r[2], r[3], r[4], r[5]
+
+
+@kernel
+def rk4_step_series(s0, s1, s2, s3, s4, s5, c, s, tr, tl, h, m, a, inv_j, inv_r, hw, full):
+    """:func:`rk4_step_cs` with every heading rotation by the series (no branch, no call),
+    for vectorised loops; also returns the largest stage increment ``|d|`` (rad).  Where
+    that is below ``SERIES_LIMIT`` the result is :func:`rk4_step_cs`'s, bit for bit."""
+    return _rk4(s0, s1, s2, s3, s4, s5, c, s, tr, tl, h, m, a, inv_j, inv_r, hw, full, True)
 
 
 @kernel
