@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mesc.engine import simulate
-from mesc.errors import ParameterError
+from mesc.errors import ParameterError, ScenarioError
 from mesc.lanes import eligible
 from mesc.scenario_file import shipped
 from mesc.sweep import game_seed
@@ -87,3 +87,24 @@ def test_what_the_lanes_do_not_cover_falls_back_or_is_refused():
     with pytest.raises(ParameterError, match="lanes=True"):
         simulate(robust, record_every=0, lanes=True)
     simulate(robust, record_every=0)  # runs, per game
+
+
+@pytest.mark.parametrize(("n_p", "n_o"), [(1, 0), (2, 0), (5, 2)])
+def test_robot_and_obstacle_counts(n_p, n_o):
+    """One pursuer (no pairs), no obstacles, five pursuers: the edge shapes of the loops."""
+    from mesc import Evader, Obstacle, Pursuer, Scenario, Schedule
+    from mesc.params import SimulationParams
+
+    rng = np.random.default_rng(n_p * 10 + n_o)
+    games = []
+    while len(games) < 18:
+        ps = tuple(Pursuer(tuple(rng.uniform(-15, 15, 2).tolist())) for _ in range(n_p))
+        obs = tuple(Obstacle(tuple(rng.uniform(20, 60, 2).tolist())) for _ in range(n_o))
+        ev = Evader((30.0, 30.0), Schedule.constant((0.8, 0.8)))
+        try:
+            games.append(
+                Scenario(ps, (ev,), obs, simulation=SimulationParams(duration=15.0, record_every=0))
+            )
+        except ScenarioError:  # a draw too close to another robot
+            continue
+    _same(games)
