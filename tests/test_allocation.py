@@ -385,3 +385,17 @@ def test_two_evader_example_sweep_and_metrics_per_evader(tmp_path):
             ev = 6 + res.group_final[0, i]
             d = np.linalg.norm(res.final_state[0, i, :2] - res.final_state[0, ev, :2])
             assert df.loc[r, f"final_pe_{i}_m"] == pytest.approx(d, abs=1e-12)
+
+
+def test_allocate_refuses_non_finite_or_overflowing_positions():
+    """A clear error instead of an endless assignment loop."""
+    with pytest.raises(ScenarioError, match="`pursuers` must hold finite positions"):
+        allocate([[float("inf"), 0.0]], [[1.0, 1.0]])
+    with pytest.raises(ScenarioError, match="overflow"):
+        allocate([[1e300, 0.0], [0.0, 0.0]], [[1.0, 1.0]])
+
+
+def test_period_with_the_fixed_rule_is_an_error():
+    """`period` would do nothing with fixed targets: refused, naming the field."""
+    with pytest.raises(ScenarioError, match="`allocation.period` applies to rule 'balanced'"):
+        Allocation("fixed", 5.0)

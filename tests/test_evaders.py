@@ -554,3 +554,20 @@ def test_an_unused_motion_next_to_a_strategy_is_rejected(strategy):
     """A motion the strategy would ignore is an error (and so files round-trip exactly)."""
     with pytest.raises(ScenarioError, match="`motion` is not used"):
         Evader((5.0, 0.0), Schedule.constant((1.0, 0.0)), strategy=strategy)
+
+
+def test_realize_with_a_random_section_also_draws_the_walk():
+    """A template with both `[random]` and a random-walk evader realizes to a concrete game:
+    the walk becomes a schedule, and realizing again changes nothing."""
+    from mesc.world import RandomSpec
+
+    sc = Scenario(
+        (Pursuer((0.0, 0.0)), Pursuer((5.0, 5.0))),
+        (Evader((20.0, 0.0), heading=0.3, strategy=RandomWalk(speed=1.0, period=2.0)),),
+        simulation=SimulationParams(duration=10.0),
+        random=RandomSpec(pursuers=(1,), pursuer_box=((-10.0, 10.0), (-10.0, 10.0))),
+    )
+    game = sc.realize(5)
+    assert game.random is None and game.evaders[0].strategy is None
+    assert len(game.evaders[0].motion.times) == 5
+    assert game.realize(6) == game  # nothing left to draw

@@ -108,3 +108,19 @@ def test_robot_and_obstacle_counts(n_p, n_o):
         except ScenarioError:  # a draw too close to another robot
             continue
     _same(games)
+
+
+def test_mixed_target_velocity_runs_game_by_game_with_the_same_numbers():
+    """`target_velocity` is read once per block: a batch mixing it is not covered, and the
+    automatic choice gives the per-game numbers."""
+    games = _games(16, 10.0, seed=4)
+    games = [
+        g.replace(controller=g.controller.replace(target_velocity="measured")) if i % 2 else g
+        for i, g in enumerate(games)
+    ]
+    batch = Batch.from_scenarios(games)
+    assert not eligible(batch, 0)
+    auto = simulate(batch, check=False)
+    alone = [simulate(g, check=False, lanes=False) for g in games[:3]]
+    for b, res in enumerate(alone):
+        np.testing.assert_array_equal(auto.final_state[b], res.final_state[0])

@@ -55,6 +55,11 @@ class Allocation:
                 f"`allocation.rule` must be one of {', '.join(map(repr, RULES))}, got {self.rule!r}"
             )
         v.positive_or_inf("allocation.period", self.period)
+        if self.rule == "fixed" and self.period != math.inf:
+            raise ScenarioError(
+                f"`allocation.period` applies to rule 'balanced' only, got {self.period!r} "
+                "with rule 'fixed'"
+            )
 
 
 @kernel
@@ -161,6 +166,13 @@ def allocate(pursuers, evaders) -> np.ndarray:
         raise ScenarioError(f"`pursuers` must have shape (N, 2) with N >= 1, got {p.shape}")
     if e.ndim != 2 or e.shape[1] != 2 or len(e) == 0:
         raise ScenarioError(f"`evaders` must have shape (M, 2) with M >= 1, got {e.shape}")
+    for name, arr in (("pursuers", p), ("evaders", e)):
+        if not np.all(np.isfinite(arr)):
+            raise ScenarioError(f"`{name}` must hold finite positions (m), got {arr.tolist()!r}")
+    with np.errstate(over="ignore"):
+        dist = np.linalg.norm(p[:, None, :] - e[None, :, :], axis=2)
+    if not np.all(np.isfinite(dist)):
+        raise ScenarioError("pursuer-evader distances overflow; positions must be below ~1e150 m")
     st = np.ascontiguousarray(np.vstack([p, e]))
     out = np.empty(len(p), dtype=np.int64)
     allocate_balanced(st, len(p), len(e), out)

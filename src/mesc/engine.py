@@ -552,6 +552,11 @@ def simulate(
         Tolerances (m) of the encirclement test: every pursuer within ``[0]`` of
         ``delta_it`` from its evader, and its nearest fellow pursuer within ``[1]`` of
         ``delta_ij`` (see ``Result.encircle_t``).
+    lanes : bool, optional
+        Use the lane-major loop (:mod:`mesc.lanes`: blocks of games advanced together, the
+        same numbers bit for bit) or the per-game kernel.  Default: lane-major for batches
+        of 16 games or more that it covers (:func:`mesc.lanes.eligible`); ``True`` raises if
+        it does not cover the batch, ``False`` always runs game by game.
     """
     if isinstance(games, Scenario):
         batch = Batch.from_scenarios([games])
@@ -599,8 +604,9 @@ def simulate(
     covered = lane_mod.eligible(batch, int(record_every))
     if lanes and not covered:
         raise ParameterError(
-            "`lanes=True` needs record_every = 0, one evader on a schedule, standard or "
-            "modified ESC, fixed targets and RK4"
+            "`lanes=True` needs record_every = 0, at least one pursuer, one evader on a "
+            "schedule, standard or modified ESC, fixed targets, RK4 and one target_velocity "
+            "for the whole batch ('measured' with the full model only)"
         )
     use_lanes = covered and (lanes or (lanes is None and bsz >= lane_mod.MIN_BATCH))
     if use_lanes:

@@ -179,7 +179,7 @@ def performance(
     x = np.asarray(pursuers, dtype=float)
     t = np.asarray(target, dtype=float)
     y = esc.k_at * pair_potential(np.linalg.norm(x - t, axis=1), esc.delta_it).sum()
-    d_range = esc.d_range if esc.kind == "modified" else math.inf
+    d_range = esc.d_range if esc.kind != "standard" else math.inf
     n = len(x)
     for i in range(n - 1):
         for j in range(i + 1, n):
@@ -235,7 +235,7 @@ def formation_equilibrium(n_pursuers: int, esc: EscParams) -> tuple[float, float
     if not isinstance(n_pursuers, int) or n_pursuers < 1:
         raise ParameterError(f"`n_pursuers` must be a positive integer, got {n_pursuers!r}")
     n = n_pursuers
-    d_range = esc.d_range if esc.kind == "modified" else math.inf
+    d_range = esc.d_range if esc.kind != "standard" else math.inf
     m = np.arange(1, n)
     chord = 2.0 * np.sin(np.pi * m / n)
     weight = 1.0 - np.cos(2.0 * np.pi * m / n)

@@ -10,7 +10,8 @@ with library trigonometry, are redone for the lanes that need them with the same
 
 It covers the common case of sweeps, and :func:`mesc.engine.simulate` picks it by itself
 when a batch qualifies (:func:`eligible`): nothing recorded, one evader on its schedule, the
-paper's controller kinds (standard, modified), fixed targets, RK4.
+paper's controller kinds (standard, modified), fixed targets, RK4, one target-velocity
+setting for the whole batch ("measured" with the full model only).
 """
 
 from __future__ import annotations
@@ -76,7 +77,9 @@ def eligible(batch, record_every: int) -> bool:
         and np.all(p[:, P_TRUE_ESC] == 0.0)
         and np.all(p[:, P_ALLOC_RULE] == 0.0)
         and np.all(p[:, P_EULER] == 0.0)
-        and (np.all(p[:, P_TV_MEASURED] == 0.0) or np.all(p[:, P_MODEL_FULL] == 1.0))
+        # read once per block: the same for every game (and measured needs the full model)
+        and np.all(p[:, P_TV_MEASURED] == p[0, P_TV_MEASURED])
+        and (p[0, P_TV_MEASURED] == 0.0 or np.all(p[:, P_MODEL_FULL] == 1.0))
     )
 
 

@@ -97,9 +97,11 @@ def game_metrics(result, b: int = 0) -> dict:
             }
             for e in range(n_e)
         ]
-    if n_p:
+    from .params import unpack_esc
+
+    if n_p and unpack_esc(p).kind in ("standard", "modified"):
+        # the paper's laws only: the robust and true-ESC laws balance elsewhere
         from .esc import formation_equilibrium
-        from .params import unpack_esc
 
         sizes = np.bincount(group, minlength=1)
         side, radius = formation_equilibrium(int(sizes.max()), unpack_esc(p))

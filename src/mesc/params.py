@@ -139,7 +139,8 @@ class EscParams(_Params):
     ----------
     kind : str
         ``"modified"`` (eq. 30-31, pursuer pairs gated by ``d_range``) or ``"standard"``
-        (eq. 29, every pursuer pair interacts).
+        (eq. 29, every pursuer pair interacts); beyond the paper ``"robust"``
+        (:mod:`mesc.robust`) and ``"true_esc"`` (:mod:`mesc.true_esc`).
     k_at, k_aa, k_ao : float
         Weights of the target, pursuer-pursuer and obstacle potentials (1/m^2 s-scaled).
     delta_it, delta_ij, delta_ik : float

@@ -65,7 +65,8 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
             if name == "kind":
                 if value not in CONTROLLER_KINDS:
                     raise ParameterError(
-                        f"`{key}` must be 'esc', 'mesc' or 'robust', got {value!r}"
+                        f"`{key}` must be one of {', '.join(map(repr, CONTROLLER_KINDS))}, "
+                        f"got {value!r}"
                     )
                 return sc.replace(controller=sc.controller.replace(kind=CONTROLLER_KINDS[value]))
             return sc.replace(

@@ -104,7 +104,7 @@ def dither_frequency(i, p):
 
 @kernel
 def esc_estimate(i, t, j_val, x, y, z, first, p):
-    """Steps 2-4: update pursuer ``i``'s row of ``z`` (P, 8) with the measurement ``j_val``
+    """Steps 2-4: update pursuer ``i``'s row of ``z`` (P, N_Z) with the measurement ``j_val``
     of its potential and of its own position ``(x, y)`` (m) at time ``t`` (s); ``first``
     starts the high-pass filters at the measurement.  Returns the gradient estimate."""
     dt = p[P_DT]

@@ -426,7 +426,11 @@ class Scenario:
             for k in range(spec.obstacles)
         ]
         return self.replace(
-            pursuers=tuple(pursuers), obstacles=tuple(obstacles), random=None, seed=int(seed)
+            pursuers=tuple(pursuers),
+            evaders=tuple(evaders),
+            obstacles=tuple(obstacles),
+            random=None,
+            seed=int(seed),
         )
 
 
