@@ -165,13 +165,33 @@ def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def encircle_time(last_out, t, dt):
+    """Time to encircle (s) seen at sample ``t``: the sample after the last one outside the
+    tolerances (``last_out``, -1 if none), NaN if ``t`` itself was outside."""
+    if last_out >= t:
+        return math.nan
+    return last_out + dt if last_out >= 0.0 else 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def state_ok(s0, s1, s2, s3, s4, s5, full, div2, divw2):
+    """A native state is finite, with speed and turn rate within the divergence bounds
+    (squared, ``div2``, ``divw2``).  NaN fails every comparison, so NaN gives False."""
+    if full:
+        sp2 = s3 * s3 + s4 * s4
+        w2 = s5 * s5
+    else:
+        sp2 = s3 * s3
+        w2 = s4 * s4
+    return (sp2 <= div2) & (w2 <= divw2) & math.isfinite(s0 + s1 + s2)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _encircle_times(b, t, dt, last_out, last_out_e, encircle_t, encircle_te):
-    """Times to encircle at the last sample ``t``: from the sample after the last one
-    outside the tolerances (``last_out``, -1 if none), NaN if ``t`` itself was outside."""
-    encircle_t[b] = (last_out + dt if last_out >= 0.0 else 0.0) if last_out < t else math.nan
+    """Game ``b``'s times to encircle, whole game and per evader, at its last sample ``t``."""
+    encircle_t[b] = encircle_time(last_out, t, dt)
     for e in range(last_out_e.shape[0]):
-        te = last_out_e[e]
-        encircle_te[b, e] = (te + dt if te >= 0.0 else 0.0) if te < t else math.nan
+        encircle_te[b, e] = encircle_time(last_out_e[e], t, dt)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -234,15 +254,9 @@ def _integrate(st, tau, cs, nxt, p):
         nxt[r, 4] = s4
         nxt[r, 5] = s5
     for r in range(n_r):
-        if full:
-            sp2 = nxt[r, 3] * nxt[r, 3] + nxt[r, 4] * nxt[r, 4]
-            w2 = nxt[r, 5] * nxt[r, 5]
-        else:
-            sp2 = nxt[r, 3] * nxt[r, 3]
-            w2 = nxt[r, 4] * nxt[r, 4]
-        # NaN fails every comparison, so "ok" is written to be False for NaN.
-        ok = sp2 <= div2 and w2 <= divw2 and math.isfinite(nxt[r, 0] + nxt[r, 1] + nxt[r, 2])
-        if not ok:
+        if not state_ok(
+            nxt[r, 0], nxt[r, 1], nxt[r, 2], nxt[r, 3], nxt[r, 4], nxt[r, 5], full, div2, divw2
+        ):
             return r
     st[:, :] = nxt
     return -1

@@ -23,6 +23,7 @@ from numba import njit, prange
 
 from ._trig import sincos
 from .autopilot import autopilot_torque_cs
+from .engine import encircle_time, state_ok
 from .esc import clip_speed
 from .integrate import SERIES_LIMIT, rk4_step_cs, rk4_step_series
 from .params import (
@@ -379,14 +380,10 @@ def _block(
             FB[ln] = -1
         for r in range(n_r):
             for ln in range(nl):
-                if full:
-                    sp2 = N3[r, ln] * N3[r, ln] + N4[r, ln] * N4[r, ln]
-                    w2 = N5[r, ln] * N5[r, ln]
-                else:
-                    sp2 = N3[r, ln] * N3[r, ln]
-                    w2 = N4[r, ln] * N4[r, ln]
-                good = (sp2 <= div2) & (w2 <= divw2)
-                good &= math.isfinite(N0[r, ln] + N1[r, ln] + N2[r, ln])
+                good = state_ok(
+                    N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln], full,
+                    div2, divw2,
+                )  # fmt: skip
                 FB[ln] = r if (not good and FB[ln] < 0) else FB[ln]
         for ln in range(nl):
             if active[ln] and FB[ln] >= 0:
@@ -417,7 +414,7 @@ def _block(
         b = b0 + ln
         te = t_last if active[ln] else t_end[ln]
         lo = last_out[ln]
-        encircle_t[b] = (lo + dt if lo >= 0.0 else 0.0) if lo < te else math.nan
+        encircle_t[b] = encircle_time(lo, te, dt)
         for q in range(3):
             mins[b, q] = m_min[q, ln]
             mins_t[b, q] = m_t[q, ln]

@@ -293,6 +293,8 @@ class Scenario:
     allocation: Allocation = field(default_factory=Allocation)
 
     def __post_init__(self) -> None:
+        from .evaders import RandomWalk
+
         object.__setattr__(self, "pursuers", tuple(self.pursuers))
         object.__setattr__(self, "evaders", tuple(self.evaders))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
@@ -322,8 +324,8 @@ class Scenario:
                 raise ScenarioError(
                     f"`random.pursuers` must index the {len(self.pursuers)} listed pursuers, got {bad[0]}"
                 )
-        elif not any(type(e.strategy).__name__ == "RandomWalk" for e in self.evaders):
-            self._check_overlaps()
+        elif not any(isinstance(e.strategy, RandomWalk) for e in self.evaders):
+            self._check_overlaps()  # a random walk is drawn when realized; checked then
 
     def _check_overlaps(self) -> None:
         """Reject robots starting inside an obstacle or on another robot."""

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..engine import _encircled, _integrate, _torques, _update_minima
+from ..engine import _encircled, _integrate, _torques, _update_minima, encircle_time
 from ..esc import clip_speed
 from ..params import P_BODY_R, P_DIJ, P_DIT, P_DT, P_VMAX
 from ..robot import from_native, to_native
@@ -54,7 +54,7 @@ def _advance(
             st, n_p, target, pe_lo * pe_lo, pe_hi * pe_hi, pp_lo * pp_lo, pp_hi * pp_hi
         ):
             enc[0] = t
-        enc[1] = (enc[0] + dt if enc[0] >= 0.0 else 0.0) if enc[0] < t else math.nan
+        enc[1] = encircle_time(enc[0], t, dt)
     return k, -1
 
 
