@@ -16,7 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .allocation import RULES, Allocation
+from .allocation import Allocation
 from .errors import MescError, ScenarioError
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
 from .world import Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule
@@ -350,11 +350,7 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
             )
         )
     al_t = ctx.keys(doc.get("allocation", {}), _ALLOCATION, "allocation")
-    rule = ctx.text(al_t.get("rule", "fixed"), "allocation.rule")
-    if rule not in RULES:
-        raise ctx.fail(
-            "allocation.rule", f"must be one of {', '.join(map(repr, RULES))}, got {rule!r}"
-        )
+    rule = ctx.text(al_t.get("rule", "fixed"), "allocation.rule")  # Allocation checks the value
     period = ctx.number(
         al_t.get("period", math.inf), "allocation.period", positive=True, allow_inf=True
     )
