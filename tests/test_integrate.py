@@ -76,3 +76,44 @@ def test_euler_step_is_one_explicit_step(phys):
     d = robot.full_rhs(*s, 1.0, -1.0, m, a, inertia, wr, hw)
     e = integrate.euler_step(*s, 1.0, -1.0, 0.01, m, a, inertia, wr, hw, True)
     np.testing.assert_allclose(e, np.array(s) + 0.01 * np.array(d), rtol=0, atol=1e-15)
+
+
+def test_small_angle_series_exact_to_rounding():
+    """``small_sincos`` within one ulp of libm over |d| < SERIES_LIMIT (20,001 points)."""
+    for d in np.linspace(-integrate.SERIES_LIMIT, integrate.SERIES_LIMIT, 20001)[1:-1]:
+        sd, cd = integrate.small_sincos(float(d))
+        assert abs(sd - math.sin(d)) <= math.ulp(math.sin(d))
+        assert abs(cd - math.cos(d)) <= math.ulp(1.0)
+
+
+def _textbook_rk4(s, tau, h, phys, full):
+    """Classical RK4 on the literal right-hand side (libm trigonometry at every stage)."""
+    m, a, inertia, wr, hw = phys
+    rhs = robot.full_rhs if full else robot.reduced_rhs
+
+    def f(x):
+        return np.array(rhs(*(x if full else x[:5]), *tau, m, a, inertia, wr, hw))
+
+    x = np.array(s)
+    k1 = f(x)
+    k2 = f(x + h / 2 * k1)
+    k3 = f(x + h / 2 * k2)
+    k4 = f(x + h * k3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+@pytest.mark.parametrize("model", ["reduced", "full"])
+@pytest.mark.parametrize("h", [0.005, 0.05])
+def test_rk4_step_equals_textbook_rk4(phys, model, h):
+    """The shared heading rotation of the last two stages, the simplified angular
+    acceleration and the series give the textbook step to rounding (1e-14), with small
+    (series) and large (libm) increments."""
+    m, a, inertia, wr, hw = phys
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        pv = np.array([*rng.uniform(-20, 20, 2), rng.uniform(-7, 7), *rng.uniform(-2, 2, 2)])
+        s = tuple(float(x) for x in robot.to_native(pv, a, model))
+        tau = tuple(float(x) for x in rng.uniform(-5, 5, 2))
+        got = integrate.rk4_step(*s, *tau, h, m, a, inertia, wr, hw, model == "full")
+        want = _textbook_rk4(s, tau, h, phys, model == "full")
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-14)

@@ -124,3 +124,39 @@ def test_mixed_target_velocity_runs_game_by_game_with_the_same_numbers():
     alone = [simulate(g, check=False, lanes=False) for g in games[:3]]
     for b, res in enumerate(alone):
         np.testing.assert_array_equal(auto.final_state[b], res.final_state[0])
+
+
+def test_obstacle_contacts_with_unequal_radii():
+    """Pursuers without obstacle avoidance drive through discs of two sizes: the first
+    contact times (found from the running minimum, then pair by pair) match the per-game
+    kernel, also where a robot passes inside the larger reach of a small disc."""
+    from mesc import Evader, Obstacle, Pursuer, Scenario, Schedule
+    from mesc.params import EscParams, SimulationParams
+
+    rng = np.random.default_rng(11)
+    games = []
+    while len(games) < 20:
+        ps = tuple(Pursuer(tuple(rng.uniform(-15, 5, 2).tolist())) for _ in range(3))
+        obs = (
+            Obstacle(tuple(rng.uniform(6, 16, 2).tolist()), radius=1.5),
+            Obstacle(tuple(rng.uniform(14, 26, 2).tolist()), radius=0.4),
+            Obstacle(tuple(rng.uniform(14, 26, 2).tolist()), radius=0.4),
+        )
+        ev = Evader((30.0, 30.0), Schedule.constant((0.8, 0.8)))
+        try:
+            games.append(
+                Scenario(
+                    ps,
+                    (ev,),
+                    obs,
+                    controller=EscParams(k_ao=0.0),
+                    simulation=SimulationParams(duration=40.0, record_every=0),
+                )  # fmt: skip
+            )
+        except ScenarioError:
+            continue
+    res = _same(games)
+    hit = np.isfinite(res.contact_t[:, 2])
+    assert hit.any() and not hit.all()
+    # games without contact that came within the large disc's reach of some centre
+    assert np.any(~hit & (res.minima[:, 2] < 1.5 + games[0].robot.body_radius))

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 from ._jit import kernel
-from .robot import computed_torque
+from .robot import computed_torque, computed_torque_cs
 
 
 @kernel
@@ -88,8 +88,9 @@ def autopilot_command_cs(x, y, c, s, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_
     e2 = -s * dx + c * dy
     # Below 1 um/s the command direction is meaningless: hold the current heading (e3 = 0).
     if vr > 1e-6:
-        sin_e3 = (vy * c - vx * s) / vr
-        cos_e3 = (vx * c + vy * s) / vr
+        inv_vr = 1.0 / vr  # one division, not two
+        sin_e3 = (vy * c - vx * s) * inv_vr
+        cos_e3 = (vx * c + vy * s) * inv_vr
     else:
         sin_e3 = 0.0
         cos_e3 = 1.0
@@ -126,8 +127,9 @@ def autopilot_torque(
 
 @kernel
 def autopilot_torque_cs(
-    x, y, c, s, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max, m, a, inertia, wr, hw
+    x, y, c, s, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max, m, a, inertia, wr, inv_hw
 ):
-    """:func:`autopilot_torque` with the heading given as ``(cos th, sin th)``."""
+    """:func:`autopilot_torque` with the heading given as ``(cos th, sin th)`` and
+    ``inv_hw = 1 / L`` precomputed."""
     u1, u2, _, _ = autopilot_command_cs(x, y, c, s, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_max)
-    return computed_torque(u1, u2, v, w, m, a, inertia, wr, hw)
+    return computed_torque_cs(u1, u2, v, w, m, a, inertia, wr, inv_hw)

@@ -58,7 +58,7 @@ from .params import (
     P_WHEEL_R,
     P_WMAX,
 )
-from .robot import earth_velocity, to_native
+from .robot import earth_velocity, to_native, wheel_force
 from .robust import robust_command
 from .true_esc import N_Z, measured_potential, true_esc_command
 from .world import Batch, Scenario
@@ -201,6 +201,7 @@ def _torques(st, cmd, tau, cs, p):
     Writes ``tau`` (R, 2) and the headings' ``(cos, sin)`` into ``cs`` (R, 2).
     """
     full = p[P_MODEL_FULL] > 0.5
+    inv_hw = 1.0 / p[P_HALF_W]
     for r in range(st.shape[0]):
         s, c = sincos(st[r, 2])
         cs[r, 0] = c
@@ -214,7 +215,7 @@ def _torques(st, cmd, tau, cs, p):
         tau[r, 0], tau[r, 1] = autopilot_torque_cs(
             st[r, 0], st[r, 1], c, s, v, w, cmd[r, 0], cmd[r, 1],
             p[P_K1], p[P_K2], p[P_K3], p[P_K4], p[P_KWAY], p[P_DT], p[P_WMAX],
-            p[P_MASS], p[P_A], p[P_INERTIA], p[P_WHEEL_R], p[P_HALF_W],
+            p[P_MASS], p[P_A], p[P_INERTIA], p[P_WHEEL_R], inv_hw,
         )  # fmt: skip
 
 
@@ -231,6 +232,7 @@ def _integrate(st, tau, cs, nxt, p):
     euler = p[P_EULER] > 0.5
     dt = p[P_DT]
     m, a, inertia, wr, hw = p[P_MASS], p[P_A], p[P_INERTIA], p[P_WHEEL_R], p[P_HALF_W]
+    inv_m = 1.0 / m
     inv_j = 1.0 / (inertia + m * a * a)
     inv_r = 1.0 / wr
     div2 = p[P_DIV_SPEED] * p[P_DIV_SPEED]
@@ -243,9 +245,10 @@ def _integrate(st, tau, cs, nxt, p):
                 tau[r, 0], tau[r, 1], dt, m, a, inertia, wr, hw, full,
             )  # fmt: skip
         else:
+            f, gm = wheel_force(tau[r, 0], tau[r, 1], inv_r, hw)
             s0, s1, s2, s3, s4, s5 = rk4_step_cs(
                 st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5], cs[r, 0],
-                cs[r, 1], tau[r, 0], tau[r, 1], dt, m, a, inv_j, inv_r, hw, full,
+                cs[r, 1], f, gm, dt, m, a, inv_m, inv_j, full,
             )  # fmt: skip
         nxt[r, 0] = s0
         nxt[r, 1] = s1

@@ -26,6 +26,7 @@ from .autopilot import autopilot_torque_cs
 from .engine import encircle_time, state_ok
 from .esc import clip_speed
 from .integrate import SERIES_LIMIT, rk4_step_cs, rk4_step_series
+from .robot import wheel_force
 from .params import (
     P_A,
     P_ALLOC_RULE,
@@ -116,10 +117,19 @@ def _block(
             X3[r, ln] = state[b0 + ln, r, 3]
             X4[r, ln] = state[b0 + ln, r, 4]
             X5[r, ln] = state[b0 + ln, r, 5]
-    P = np.empty((params.shape[1], nl))
-    for q in range(params.shape[1]):
+    # the packed parameters, plus rows for the reciprocals of the plant (engine._integrate
+    # computes them per sample: the same values)
+    n_q = params.shape[1]
+    Q_IM, Q_IJ, Q_IR, Q_IHW = n_q, n_q + 1, n_q + 2, n_q + 3
+    P = np.empty((n_q + 4, nl))
+    for q in range(n_q):
         for ln in range(nl):
             P[q, ln] = params[b0 + ln, q]
+    for ln in range(nl):
+        P[Q_IM, ln] = 1.0 / P[P_MASS, ln]
+        P[Q_IJ, ln] = 1.0 / (P[P_INERTIA, ln] + P[P_MASS, ln] * P[P_A, ln] * P[P_A, ln])
+        P[Q_IR, ln] = 1.0 / P[P_WHEEL_R, ln]
+        P[Q_IHW, ln] = 1.0 / P[P_HALF_W, ln]
     O0 = np.empty((n_o, 2, nl))
     OV = np.empty((n_o, 2, nl))
     OR = np.empty((n_o, nl))
@@ -131,14 +141,26 @@ def _block(
             OV[o, 1, ln] = obs_vel[b0 + ln, o, 1]
             OR[o, ln] = obs_r[b0 + ln, o]
     OB = np.empty((n_o, 2, nl))
+    # contact distances, squared (engine._update_minima): robot-robot, each obstacle, and
+    # the largest obstacle one
+    C_PP = np.empty(nl)
+    C_PO = np.full(nl, -math.inf)
+    REACH2 = np.empty((n_o, nl))
+    for ln in range(nl):
+        body = P[P_BODY_R, ln]
+        C_PP[ln] = 4.0 * body * body
+        for o in range(n_o):
+            reach = OR[o, ln] + body
+            REACH2[o, ln] = reach * reach
+            C_PO[ln] = max(C_PO[ln], REACH2[o, ln])
     # every array a loop writes is an allocation of its own: rows of one array written in
     # the same loop look possibly overlapping to the compiler, which then does not vectorise
     CC = np.empty((n_r, nl))
     SN = np.empty((n_r, nl))
     U0 = np.empty((n_r, nl))
     U1 = np.empty((n_r, nl))
-    T0 = np.empty((n_r, nl))
-    T1 = np.empty((n_r, nl))
+    F = np.empty((n_r, nl))
+    G = np.empty((n_r, nl))
     N0 = np.empty((n_r, nl))
     N1 = np.empty((n_r, nl))
     N2 = np.empty((n_r, nl))
@@ -151,9 +173,6 @@ def _block(
     m_min = np.empty((3, nl))
     m_t = np.empty((3, nl))
     c_t = np.empty((3, nl))
-    H0 = np.empty(nl, dtype=np.bool_)
-    H1 = np.empty(nl, dtype=np.bool_)
-    H2 = np.empty(nl, dtype=np.bool_)
     ok = np.empty(nl, dtype=np.bool_)
     acc_pp = np.empty(nl)
     acc_pe = np.empty(nl)
@@ -163,12 +182,6 @@ def _block(
     DPE = np.empty((n_p, nl))
     DPO = np.empty((n_p, max(n_o, 1), nl))
     NEAR = np.empty(nl)
-    # reciprocals of the plant (engine._integrate computes them per sample: same values)
-    IJ = np.empty(nl)
-    IR = np.empty(nl)
-    for ln in range(nl):
-        IJ[ln] = 1.0 / (P[P_INERTIA, ln] + P[P_MASS, ln] * P[P_A, ln] * P[P_A, ln])
-        IR[ln] = 1.0 / P[P_WHEEL_R, ln]
     FB = np.empty(nl, dtype=np.int64)
     active = np.ones(nl, dtype=np.bool_)
     last_out = np.full(nl, -1.0)
@@ -192,11 +205,11 @@ def _block(
             for ln in range(nl):
                 OB[o, 0, ln] = O0[o, 0, ln] + OV[o, 0, ln] * t
                 OB[o, 1, ln] = O0[o, 1, ln] + OV[o, 1, ln] * t
-        # online minima and first contacts (engine._update_minima)
-        for ln in range(nl):
-            H0[ln] = False
-            H1[ln] = False
-            H2[ln] = False
+        # online minima and first contacts (engine._update_minima); a contact needs no
+        # test per pair: before a category's first contact every earlier sample was
+        # clear, so this sample has one exactly when the running minimum falls below the
+        # contact distance (for obstacles of unequal radii, below the largest, then the
+        # lane's pairs are checked one by one)
         for ln in range(nl):
             acc_pp[ln] = m_min[0, ln]
             acc_pe[ln] = m_min[1, ln]
@@ -209,16 +222,12 @@ def _block(
                     d2 = dx * dx + dy * dy
                     DPP[i, j, ln] = d2
                     acc_pp[ln] = min(acc_pp[ln], d2)
-                    body = P[P_BODY_R, ln]
-                    H0[ln] |= d2 < 4.0 * body * body
             for ln in range(nl):
                 dx = X0[i, ln] - X0[e_row, ln]
                 dy = X1[i, ln] - X1[e_row, ln]
                 d2 = dx * dx + dy * dy
                 DPE[i, ln] = d2
                 acc_pe[ln] = min(acc_pe[ln], d2)
-                body = P[P_BODY_R, ln]
-                H1[ln] |= d2 < 4.0 * body * body
             for o in range(n_o):
                 for ln in range(nl):
                     dx = X0[i, ln] - OB[o, 0, ln]
@@ -226,8 +235,6 @@ def _block(
                     d2 = dx * dx + dy * dy
                     DPO[i, o, ln] = d2
                     acc_po[ln] = min(acc_po[ln], d2)
-                    reach = OR[o, ln] + P[P_BODY_R, ln]
-                    H2[ln] |= d2 < reach * reach
         for ln in range(nl):
             if active[ln]:
                 if acc_pp[ln] < m_min[0, ln]:
@@ -239,12 +246,17 @@ def _block(
                 if acc_po[ln] < m_min[2, ln]:
                     m_min[2, ln] = acc_po[ln]
                     m_t[2, ln] = t
-                if H0[ln] and math.isnan(c_t[0, ln]):
+                if acc_pp[ln] < C_PP[ln] and math.isnan(c_t[0, ln]):
                     c_t[0, ln] = t
-                if H1[ln] and math.isnan(c_t[1, ln]):
+                if acc_pe[ln] < C_PP[ln] and math.isnan(c_t[1, ln]):
                     c_t[1, ln] = t
-                if H2[ln] and math.isnan(c_t[2, ln]):
-                    c_t[2, ln] = t
+                if acc_po[ln] < C_PO[ln] and math.isnan(c_t[2, ln]):
+                    hit = False
+                    for i in range(n_p):
+                        for o in range(n_o):
+                            hit |= DPO[i, o, ln] < REACH2[o, ln]
+                    if hit:
+                        c_t[2, ln] = t
         # encirclement (engine._group_encircled, one group)
         for ln in range(nl):
             ok[ln] = True
@@ -321,6 +333,7 @@ def _block(
                     inside = d2 < P[P_ROBS, ln]
                     GX[ln] = GX[ln] + P[P_KAO, ln] * dx * g if inside else GX[ln]
                     GY[ln] = GY[ln] + P[P_KAO, ln] * dy * g if inside else GY[ln]
+            over = False
             for ln in range(nl):
                 if measured:  # full model: the earth velocity is the state (robot.earth_velocity)
                     vtx = X3[e_row, ln]
@@ -329,9 +342,15 @@ def _block(
                     vtx = U0[e_row, ln]
                     vty = U1[e_row, ln]
                 k_esc = P[P_KESC, ln]
-                U0[i, ln], U1[i, ln] = clip_speed(
-                    vtx - k_esc * GX[ln], vty - k_esc * GY[ln], P[P_VMAX, ln]
-                )
+                ux = vtx - k_esc * GX[ln]
+                uy = vty - k_esc * GY[ln]
+                U0[i, ln] = ux
+                U1[i, ln] = uy
+                vmax = P[P_VMAX, ln]
+                over |= ux * ux + uy * uy > vmax * vmax
+            if over:  # the speed limit binds in some lane: its square root and division
+                for ln in range(nl):
+                    U0[i, ln], U1[i, ln] = clip_speed(U0[i, ln], U1[i, ln], P[P_VMAX, ln])
         # 3. autopilot torques (engine._torques)
         for r in range(n_r):
             for ln in range(nl):
@@ -344,36 +363,33 @@ def _block(
                 else:
                     v = X3[r, ln]
                     w = X4[r, ln]
-                T0[r, ln], T1[r, ln] = autopilot_torque_cs(
+                tr, tl = autopilot_torque_cs(
                     X0[r, ln], X1[r, ln], c_, s_, v, w, U0[r, ln], U1[r, ln],
                     P[P_K1, ln], P[P_K2, ln], P[P_K3, ln], P[P_K4, ln], P[P_KWAY, ln], dt,
                     P[P_WMAX, ln], P[P_MASS, ln], P[P_A, ln], P[P_INERTIA, ln], P[P_WHEEL_R, ln],
-                    P[P_HALF_W, ln],
+                    P[Q_IHW, ln],
                 )  # fmt: skip
+                # the generalised force (engine._integrate): computed here, the plant loop
+                # reads two arrays instead of four and stays under the compiler's limit of
+                # run-time aliasing checks, which it needs to vectorise
+                F[r, ln], G[r, ln] = wheel_force(tr, tl, P[Q_IR, ln], P[P_HALF_W, ln])
         # 4. plant (engine._integrate): RK4 by series rotations, redone where too large
         for r in range(n_r):
             for ln in range(nl):
-                m = P[P_MASS, ln]
-                a = P[P_A, ln]
-                inv_j = IJ[ln]
-                inv_r = IR[ln]
                 (
                     N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln], BIG[r, ln],
                 ) = rk4_step_series(
                     X0[r, ln], X1[r, ln], X2[r, ln], X3[r, ln], X4[r, ln], X5[r, ln],
-                    CC[r, ln], SN[r, ln], T0[r, ln], T1[r, ln], dt, m, a, inv_j, inv_r,
-                    P[P_HALF_W, ln], full,
+                    CC[r, ln], SN[r, ln], F[r, ln], G[r, ln], dt, P[P_MASS, ln], P[P_A, ln],
+                    P[Q_IM, ln], P[Q_IJ, ln], full,
                 )  # fmt: skip
         for r in range(n_r):
             for ln in range(nl):
                 if BIG[r, ln] >= SERIES_LIMIT:
-                    m = P[P_MASS, ln]
-                    a = P[P_A, ln]
                     (N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln]) = rk4_step_cs(
-                        X0[r, ln], X1[r, ln], X2[r, ln], X3[r, ln], X4[r, ln],
-                        X5[r, ln], CC[r, ln], SN[r, ln], T0[r, ln], T1[r, ln], dt,
-                        m, a, 1.0 / (P[P_INERTIA, ln] + m * a * a), 1.0 / P[P_WHEEL_R, ln],
-                        P[P_HALF_W, ln], full,
+                        X0[r, ln], X1[r, ln], X2[r, ln], X3[r, ln], X4[r, ln], X5[r, ln],
+                        CC[r, ln], SN[r, ln], F[r, ln], G[r, ln], dt, P[P_MASS, ln],
+                        P[P_A, ln], P[Q_IM, ln], P[Q_IJ, ln], full,
                     )  # fmt: skip
         # blow-up check (the first robot that fails, as engine._integrate), then commit
         for ln in range(nl):

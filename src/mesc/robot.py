@@ -49,30 +49,43 @@ def full_rhs(x, y, th, xd, yd, thd, tau_r, tau_l, m, a, inertia, wheel_r, half_w
 
 
 @kernel
-def full_rhs_cs(c, s, xd, yd, thd, tau_r, tau_l, m, a, inv_j, inv_r, half_w):
-    """:func:`full_rhs` with ``(c, s) = (cos th, sin th)`` and reciprocals precomputed.
+def wheel_force(tau_r, tau_l, inv_r, half_w):
+    """Generalised force ``B_bar tau`` of eq. (5): ``((tau_R + tau_L) / R_a, L (tau_R - tau_L) / R_a)``.
 
-    ``inv_j = 1 / (I_c + m a^2)``, ``inv_r = 1 / R_a``. Returns
-    ``(xdot, ydot, thdot, xddot, yddot, thddot)``; the position does not enter.
+    ``inv_r = 1 / R_a``. Returns the force along the heading (N) and the moment about C
+    (N m); with the torque held over a sample they are computed once per step.
+    """
+    return (tau_r + tau_l) * inv_r, half_w * (tau_r - tau_l) * inv_r
+
+
+@kernel
+def full_rhs_cs(c, s, xd, yd, thd, f, gm, m, a, inv_m, inv_j):
+    """:func:`full_rhs` with ``(c, s) = (cos th, sin th)``, the generalised force ``(f, gm)``
+    of :func:`wheel_force` and reciprocals ``inv_m = 1 / m``, ``inv_j = 1 / (I_c + m a^2)``.
+
+    Multiplications instead of divisions: a vector division costs about as much as the rest
+    of the right-hand side. Returns ``(xdot, ydot, thdot, xddot, yddot, thddot)``; the
+    position does not enter.
     """
     lam = -m * (xd * c + yd * s) * thd
-    f = (tau_r + tau_l) * inv_r
     cent = m * a * thd * thd
     r1 = (f - cent) * c + s * lam
     r2 = (f - cent) * s - c * lam
-    r3 = half_w * (tau_r - tau_l) * inv_r + a * lam
-    thdd = (r3 - a * (s * r1 - c * r2)) * inv_j
-    xdd = r1 / m - a * s * thdd
-    ydd = r2 / m + a * c * thdd
+    # the third row of the elimination, (r3 - a (s r1 - c r2)) / (I_c + m a^2) with
+    # r3 = gm + a lambda, simplifies exactly because s r1 - c r2 = lambda (s^2 + c^2) =
+    # lambda: the angular acceleration depends on the torques alone (constant over a
+    # sample, so the two middle RK4 stages share one heading)
+    thdd = gm * inv_j
+    xdd = r1 * inv_m - a * s * thdd
+    ydd = r2 * inv_m + a * c * thdd
     return xd, yd, thd, xdd, ydd, thdd
 
 
 @kernel
-def reduced_rhs_cs(c, s, v, w, tau_r, tau_l, m, a, inv_j, inv_r, half_w):
-    """:func:`reduced_rhs` with ``(c, s) = (cos th, sin th)`` and reciprocals precomputed."""
-    vd = (tau_r + tau_l) * inv_r / m
-    wd = half_w * (tau_r - tau_l) * inv_r * inv_j
-    return c * v - a * s * w, s * v + a * c * w, w, vd, wd, 0.0
+def reduced_rhs_cs(c, s, v, w, f, gm, a, inv_m, inv_j):
+    """:func:`reduced_rhs` with ``(c, s) = (cos th, sin th)``, the generalised force
+    ``(f, gm)`` of :func:`wheel_force` and the reciprocals of :func:`full_rhs_cs`."""
+    return c * v - a * s * w, s * v + a * c * w, w, f * inv_m, gm * inv_j, 0.0
 
 
 @kernel
@@ -105,10 +118,16 @@ def computed_torque(u1, u2, v, w, m, a, inertia, wheel_r, half_w):
     tuple of 2 floats
         ``(tau_R, tau_L)`` wheel torques (N m).
     """
+    return computed_torque_cs(u1, u2, v, w, m, a, inertia, wheel_r, 1.0 / half_w)
+
+
+@kernel
+def computed_torque_cs(u1, u2, v, w, m, a, inertia, wheel_r, inv_hw):
+    """:func:`computed_torque` with ``inv_hw = 1 / L`` precomputed (no division)."""
     force = m * u1 + m * a * w * w
-    moment = (inertia + m * a * a) * u2
-    tau_r = 0.5 * wheel_r * (force + moment / half_w)
-    tau_l = 0.5 * wheel_r * (force - moment / half_w)
+    moment = (inertia + m * a * a) * u2 * inv_hw
+    tau_r = 0.5 * wheel_r * (force + moment)
+    tau_l = 0.5 * wheel_r * (force - moment)
     return tau_r, tau_l
 
 
