@@ -26,7 +26,6 @@ from .autopilot import autopilot_torque_cs
 from .engine import encircle_time, state_ok
 from .esc import clip_speed
 from .integrate import SERIES_LIMIT, rk4_step_cs, rk4_step_series
-from .robot import wheel_force
 from .params import (
     P_A,
     P_ALLOC_RULE,
@@ -60,6 +59,7 @@ from .params import (
     P_WHEEL_R,
     P_WMAX,
 )
+from .robot import wheel_force
 
 #: Games per block (a few vector registers of float64 per array).
 LANES = 32
