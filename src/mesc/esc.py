@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ._jit import kernel
 from .params import (
@@ -230,6 +229,8 @@ def formation_equilibrium(n_pursuers: int, esc: EscParams) -> tuple[float, float
     (side, radius) : tuple of float
         Nearest-neighbour pursuer distance ``s_1`` and pursuer-target distance ``r`` (m).
     """
+    from scipy.optimize import brentq  # here, not at import: scipy costs 0.3 s to load
+
     from .errors import ParameterError
 
     if not isinstance(n_pursuers, int) or n_pursuers < 1:

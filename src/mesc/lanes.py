@@ -444,7 +444,7 @@ def _block(
             state[b, r, 5] = X5[r, ln]
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def _run_blocks(
     state, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params, n_p, n_steps, enc_tol,
     mins, mins_t, contact_t, status, fail_robot, fail_t, encircle_t,

@@ -400,11 +400,27 @@ class Scenario:
         placed += [(e.position, body) for e in self.evaders]
         placed += [(o.position, o.radius) for o in self.obstacles]
 
+        # uniform(lo, hi) is lo + (hi - lo) * random(), one double of the stream each: the
+        # doubles are drawn in blocks (the same stream, the same numbers, a fraction of the
+        # cost of a call per coordinate)
+        stream: list[float] = []
+
+        def uniform(lo: float, hi: float) -> float:
+            if not stream:
+                stream.extend(rng.random(64)[::-1].tolist())
+            return lo + (hi - lo) * stream.pop()
+
+        def clear(pt: tuple[float, float], radius: float) -> bool:
+            for q, r in placed:
+                if math.dist(pt, q) < radius + r + spec.min_separation:
+                    return False
+            return True
+
         def draw(box, radius: float, what: str) -> tuple[float, float]:
             (x0, x1), (y0, y1) = box
             for _ in range(spec.max_tries):
-                pt = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
-                if all(math.dist(pt, q) >= radius + r + spec.min_separation for q, r in placed):
+                pt = (uniform(x0, x1), uniform(y0, y1))
+                if clear(pt, radius):
                     placed.append((pt, radius))
                     return pt
             raise ScenarioError(
