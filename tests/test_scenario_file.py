@@ -76,6 +76,28 @@ def test_random_draws_are_deterministic_and_keep_apart():
         assert -20 <= p.position[0] <= 20 and -5 <= p.position[1] <= 15
 
 
+def test_random_draws_are_rejection_sampling_with_rng_uniform():
+    """The draw is plain rejection sampling with ``Generator.uniform`` per coordinate (the
+    engine draws the stream in blocks; a seed's game must not depend on that)."""
+    sc = shipped("PEG_random")
+    spec = sc.random
+    for seed in (0, 7, 123456):
+        rng = np.random.default_rng(seed)
+        placed = [((0.0, 0.0), 0.3), (sc.evaders[0].position, 0.3)]
+        want = []
+        for box, radius, n in ((spec.pursuer_box, 0.3, 2), (spec.obstacle_box, 1.0, 10)):
+            for _ in range(n):
+                while True:
+                    pt = (float(rng.uniform(*box[0])), float(rng.uniform(*box[1])))
+                    if all(np.hypot(*np.subtract(pt, q)) >= radius + r + 1.0 for q, r in placed):
+                        break
+                placed.append((pt, radius))
+                want.append(pt)
+        g = sc.realize(seed)
+        got = [p.position for p in g.pursuers[1:]] + [o.position for o in g.obstacles]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
 def test_same_file_and_seed_give_bit_identical_trajectories():
     sc = shipped("PEG_random").replace(
         simulation=shipped("PEG_random").simulation.replace(duration=5.0)
