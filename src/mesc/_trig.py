@@ -4,8 +4,8 @@ libm's ``sin``/``cos`` are calls the compiler cannot inline; this polynomial ver
 inlined, branch-free, and about 5 times faster in a vectorizable loop (5.1 ns vs 25.8 ns a
 pair, measured here).  Accuracy:
 maximum absolute error 2.2e-16 against NumPy over 10 million points in [-200, 200] rad
-(``tests/test_engine.py``); the range reduction (pi/4 split in three parts) keeps that
-accuracy for headings up to about 1e6 rad.
+(``tests/test_engine.py``); the range reduction (pi/2 split in three parts, quadrant by rounding)
+keeps that accuracy for headings up to about 1e6 rad.
 """
 
 from __future__ import annotations
@@ -15,23 +15,22 @@ import math
 import numpy as np
 from numba import njit
 
-_FOPI = 1.27323954473516268615  # 4 / pi
-_DP1 = 7.85398125648498535156e-1  # pi/4 = DP1 + DP2 + DP3
-_DP2 = 3.77489470793079817668e-8
-_DP3 = 2.69515142907905952645e-15
+_TWO_OVER_PI = 0.63661977236758134308  # 2 / pi
+# pi/2 = PIO2_1 + PIO2_2 + PIO2_3 (Cephes' split of pi/4, doubled: n * PIO2_1 is exact for
+# |n| < 2^27, which keeps the reduction accurate for headings up to about 1e6 rad)
+_PIO2_1 = 2.0 * 7.85398125648498535156e-1
+_PIO2_2 = 2.0 * 3.77489470793079817668e-8
+_PIO2_3 = 2.0 * 2.69515142907905952645e-15
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def sincos(x):
     """``(sin x, cos x)`` for a float ``x`` (rad)."""
-    sgn = -1.0 if x < 0.0 else 1.0
-    ax = abs(x)
-    y = math.floor(ax * _FOPI)
-    j = np.int64(y)
-    odd = j & 1
-    j = (j + odd) & 7
-    y = y + odd
-    z = ((ax - y * _DP1) - y * _DP2) - y * _DP3
+    # x = n pi/2 + z with |z| <= pi/4, then the quadrant n mod 4 picks and signs the
+    # polynomials of z (fewer operations than Cephes' octant bookkeeping)
+    n = math.floor(x * _TWO_OVER_PI + 0.5)
+    z = ((x - n * _PIO2_1) - n * _PIO2_2) - n * _PIO2_3
+    q = np.int64(n) & 3
     zz = z * z
     ps = z + z * zz * (
         (
@@ -75,11 +74,11 @@ def sincos(x):
             + 4.16666666666665929218e-2
         )
     )
-    swap = (j == 2) or (j == 6)
-    sv = pc if swap else ps
-    cv = ps if swap else pc
-    if j >= 4:
+    odd = (q & 1) == 1
+    sv = pc if odd else ps
+    cv = ps if odd else pc
+    if q & 2:
         sv = -sv
-    if j == 2 or j == 4:
+    if (q + 1) & 2:
         cv = -cv
-    return sgn * sv, cv
+    return sv, cv

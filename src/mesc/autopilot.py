@@ -78,19 +78,22 @@ def autopilot_command_cs(x, y, c, s, v, w, vx, vy, k1, k2, k3, k4, k_way, dt, w_
 
     ``theta_r = atan2(v_y, v_x)`` enters only through ``sin e3`` and ``cos e3``, which are
     formed from the command direction and ``(c, s)`` without any inverse trigonometry:
-    ``sin e3 = (v_y c - v_x s) / v_r``, ``cos e3 = (v_x c + v_y s) / v_r``.
+    ``sin e3 = (v_y c - v_x s) / v_r``, ``cos e3 = (v_x c + v_y s) / v_r``.  The pose
+    ``(x, y)`` does not enter (the waypoint is carried with the robot).
     """
     vr = math.sqrt(vx * vx + vy * vy)
-    xr, yr = waypoint(x, y, vx, vy, k_way, dt)
-    dx = xr - x
-    dy = yr - y
-    e1 = c * dx + s * dy  # eq. (13)
-    e2 = -s * dx + c * dy
+    # eq. (19)-(20) in eq. (12)-(13): q_r - q = k_way T (v_x, v_y), so the position cancels
+    # and e1, e2 are the command's components along and across the heading
+    along = vx * c + vy * s
+    across = vy * c - vx * s
+    lead = k_way * dt
+    e1 = lead * along
+    e2 = lead * across
     # Below 1 um/s the command direction is meaningless: hold the current heading (e3 = 0).
     if vr > 1e-6:
         inv_vr = 1.0 / vr  # one division, not two
-        sin_e3 = (vy * c - vx * s) * inv_vr
-        cos_e3 = (vx * c + vy * s) * inv_vr
+        sin_e3 = across * inv_vr
+        cos_e3 = along * inv_vr
     else:
         sin_e3 = 0.0
         cos_e3 = 1.0

@@ -248,7 +248,7 @@ def _integrate(st, tau, cs, nxt, p):
             f, gm = wheel_force(tau[r, 0], tau[r, 1], inv_r, hw)
             s0, s1, s2, s3, s4, s5 = rk4_step_cs(
                 st[r, 0], st[r, 1], st[r, 2], st[r, 3], st[r, 4], st[r, 5], cs[r, 0],
-                cs[r, 1], f, gm, dt, m, a, inv_m, inv_j, full,
+                cs[r, 1], f, gm, dt, a, inv_m, inv_j, full,
             )  # fmt: skip
         nxt[r, 0] = s0
         nxt[r, 1] = s1

@@ -73,20 +73,20 @@ def rotate(c, s, d):
 
 
 @kernel
-def _rhs(c, s, s3, s4, s5, f, gm, m, a, inv_m, inv_j, full):
+def _rhs(c, s, s3, s4, s5, f, gm, a, inv_m, inv_j, full):
     if full:
-        return full_rhs_cs(c, s, s3, s4, s5, f, gm, m, a, inv_m, inv_j)
+        return full_rhs_cs(c, s, s3, s4, s5, f, gm, a, inv_m, inv_j)
     return reduced_rhs_cs(c, s, s3, s4, f, gm, a, inv_m, inv_j)
 
 
 @kernel
-def _rk4(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, m, a, inv_m, inv_j, full, series_only):
-    a0, a1, a2, a3, a4, a5 = _rhs(c, s, s3, s4, s5, f, gm, m, a, inv_m, inv_j, full)
+def _rk4(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, a, inv_m, inv_j, full, series_only):
+    a0, a1, a2, a3, a4, a5 = _rhs(c, s, s3, s4, s5, f, gm, a, inv_m, inv_j, full)
     g = 0.5 * h
     sd_, cd_ = _sincos_step(g * a2, series_only)
     cb, sb = _turn(c, s, sd_, cd_)
     b0, b1, b2, b3, b4, b5 = _rhs(
-        cb, sb, s3 + g * a3, s4 + g * a4, s5 + g * a5, f, gm, m, a, inv_m, inv_j, full
+        cb, sb, s3 + g * a3, s4 + g * a4, s5 + g * a5, f, gm, a, inv_m, inv_j, full
     )
     # the angular acceleration depends on the torque alone (robot.full_rhs_cs,
     # robot.reduced_rhs_cs), so c2 == b2: the third stage's heading is th + g b2 and the
@@ -94,11 +94,11 @@ def _rk4(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, m, a, inv_m, inv_j, full, serie
     sd_, cd_ = _sincos_step(g * b2, series_only)
     cc, sc = _turn(c, s, sd_, cd_)
     c0, c1, c2, c3, c4, c5 = _rhs(
-        cc, sc, s3 + g * b3, s4 + g * b4, s5 + g * b5, f, gm, m, a, inv_m, inv_j, full
+        cc, sc, s3 + g * b3, s4 + g * b4, s5 + g * b5, f, gm, a, inv_m, inv_j, full
     )
     cd, sd = _turn(cc, sc, sd_, cd_)
     d0, d1, d2, d3, d4, d5 = _rhs(
-        cd, sd, s3 + h * c3, s4 + h * c4, s5 + h * c5, f, gm, m, a, inv_m, inv_j, full
+        cd, sd, s3 + h * c3, s4 + h * c4, s5 + h * c5, f, gm, a, inv_m, inv_j, full
     )
     w = h / 6.0
     big = max(abs(g * a2), abs(g * b2))
@@ -114,20 +114,20 @@ def _rk4(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, m, a, inv_m, inv_j, full, serie
 
 
 @kernel
-def rk4_step_cs(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, m, a, inv_m, inv_j, full):
+def rk4_step_cs(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, a, inv_m, inv_j, full):
     """:func:`rk4_step` with ``(c, s) = (cos s2, sin s2)`` known, the generalised force
     ``(f, gm)`` of :func:`mesc.robot.wheel_force` (torque held over the step) and the
     reciprocals ``inv_m = 1 / m``, ``inv_j = 1 / (I_c + m a^2)``."""
-    r = _rk4(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, m, a, inv_m, inv_j, full, False)
+    r = _rk4(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, a, inv_m, inv_j, full, False)
     return r[0], r[1], r[2], r[3], r[4], r[5]
 
 
 @kernel
-def rk4_step_series(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, m, a, inv_m, inv_j, full):
+def rk4_step_series(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, a, inv_m, inv_j, full):
     """:func:`rk4_step_cs` with every heading rotation by the series (no branch, no call),
     for vectorised loops; also returns the largest increment ``|d|`` (rad) it rotated by.
     Where that is below ``SERIES_LIMIT`` the result is :func:`rk4_step_cs`'s, bit for bit."""
-    return _rk4(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, m, a, inv_m, inv_j, full, True)
+    return _rk4(s0, s1, s2, s3, s4, s5, c, s, f, gm, h, a, inv_m, inv_j, full, True)
 
 
 @kernel
@@ -141,7 +141,7 @@ def rk4_step(s0, s1, s2, s3, s4, s5, tr, tl, h, m, a, inertia, wr, hw, full):
     """
     f, gm = wheel_force(tr, tl, 1.0 / wr, hw)
     return rk4_step_cs(
-        s0, s1, s2, s3, s4, s5, math.cos(s2), math.sin(s2), f, gm, h, m, a, 1.0 / m,
+        s0, s1, s2, s3, s4, s5, math.cos(s2), math.sin(s2), f, gm, h, a, 1.0 / m,
         1.0 / (inertia + m * a * a), full,
     )  # fmt: skip
 
@@ -151,7 +151,7 @@ def euler_step(s0, s1, s2, s3, s4, s5, tr, tl, h, m, a, inertia, wr, hw, full):
     """Advance one robot's native state by ``h`` with explicit Euler (for comparison only)."""
     f, gm = wheel_force(tr, tl, 1.0 / wr, hw)
     a0, a1, a2, a3, a4, a5 = _rhs(
-        math.cos(s2), math.sin(s2), s3, s4, s5, f, gm, m, a, 1.0 / m,
+        math.cos(s2), math.sin(s2), s3, s4, s5, f, gm, a, 1.0 / m,
         1.0 / (inertia + m * a * a), full,
     )  # fmt: skip
     return s0 + h * a0, s1 + h * a1, s2 + h * a2, s3 + h * a3, s4 + h * a4, s5 + h * a5

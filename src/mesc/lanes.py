@@ -181,6 +181,8 @@ def _block(
     DPP = np.empty((n_p, n_p, nl))
     DPE = np.empty((n_p, nl))
     DPO = np.empty((n_p, max(n_o, 1), nl))
+    GP = np.empty((n_p, n_p, nl))  # g_ar of each pair (upper triangle)
+    PSEEN = np.zeros((n_p, n_p), dtype=np.bool_)
     NEAR = np.empty(nl)
     FB = np.empty(nl, dtype=np.int64)
     active = np.ones(nl, dtype=np.bool_)
@@ -293,30 +295,35 @@ def _block(
             U0[e_row, ln], U1[e_row, ln] = clip_speed(
                 sched_v[b, 0, seg[ln], 0], sched_v[b, 0, seg[ln], 1], P[P_VMAX, ln]
             )
-        # 2. pursuers: eq. (29)-(31) (esc.esc_gradient, esc.esc_command), one group
+        # 2. pursuers: eq. (29)-(31) (esc.esc_gradient, esc.esc_command), one group; the
+        # squared distances are this sample's (DPE, DPP, DPO).  A pair's g_ar is the same
+        # for both pursuers: its square root is taken once; a term whose gate is shut in
+        # every lane adds nothing: its square roots are skipped
+        for i in range(n_p):
+            for j in range(i + 1, n_p):
+                seen = False
+                for ln in range(nl):
+                    seen |= DPP[i, j, ln] < P[P_DRANGE, ln]
+                PSEEN[i, j] = seen
+                if seen:
+                    for ln in range(nl):
+                        GP[i, j, ln] = math.sqrt(DPP[i, j, ln]) - P[P_DIJ, ln]
         for i in range(n_p):
             for ln in range(nl):
                 dx = X0[i, ln] - X0[e_row, ln]
                 dy = X1[i, ln] - X1[e_row, ln]
-                h = math.sqrt(dx * dx + dy * dy) - P[P_DIT, ln]
+                h = math.sqrt(DPE[i, ln]) - P[P_DIT, ln]
                 GX[ln] = P[P_KAT, ln] * dx * h
                 GY[ln] = P[P_KAT, ln] * dy * h
-            # a term whose gate is shut in every lane adds nothing: skip its square roots
             for j in range(n_p):
-                if j == i:
-                    continue
-                seen = False
                 lo, hi = min(i, j), max(i, j)
-                for ln in range(nl):
-                    seen |= DPP[lo, hi, ln] < P[P_DRANGE, ln]
-                if not seen:
+                if j == i or not PSEEN[lo, hi]:
                     continue
                 for ln in range(nl):
                     dx = X0[i, ln] - X0[j, ln]
                     dy = X1[i, ln] - X1[j, ln]
-                    d2 = dx * dx + dy * dy
-                    g = math.sqrt(d2) - P[P_DIJ, ln]
-                    inside = d2 < P[P_DRANGE, ln]
+                    g = GP[lo, hi, ln]
+                    inside = DPP[lo, hi, ln] < P[P_DRANGE, ln]
                     GX[ln] = GX[ln] + P[P_KAA, ln] * dx * g if inside else GX[ln]
                     GY[ln] = GY[ln] + P[P_KAA, ln] * dy * g if inside else GY[ln]
             for o in range(n_o):
@@ -328,7 +335,7 @@ def _block(
                 for ln in range(nl):
                     dx = X0[i, ln] - OB[o, 0, ln]
                     dy = X1[i, ln] - OB[o, 1, ln]
-                    d2 = dx * dx + dy * dy
+                    d2 = DPO[i, o, ln]
                     g = math.sqrt(d2) - P[P_DIK, ln]
                     inside = d2 < P[P_ROBS, ln]
                     GX[ln] = GX[ln] + P[P_KAO, ln] * dx * g if inside else GX[ln]
@@ -380,16 +387,16 @@ def _block(
                     N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln], BIG[r, ln],
                 ) = rk4_step_series(
                     X0[r, ln], X1[r, ln], X2[r, ln], X3[r, ln], X4[r, ln], X5[r, ln],
-                    CC[r, ln], SN[r, ln], F[r, ln], G[r, ln], dt, P[P_MASS, ln], P[P_A, ln],
-                    P[Q_IM, ln], P[Q_IJ, ln], full,
+                    CC[r, ln], SN[r, ln], F[r, ln], G[r, ln], dt, P[P_A, ln], P[Q_IM, ln],
+                    P[Q_IJ, ln], full,
                 )  # fmt: skip
         for r in range(n_r):
             for ln in range(nl):
                 if BIG[r, ln] >= SERIES_LIMIT:
                     (N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln]) = rk4_step_cs(
                         X0[r, ln], X1[r, ln], X2[r, ln], X3[r, ln], X4[r, ln], X5[r, ln],
-                        CC[r, ln], SN[r, ln], F[r, ln], G[r, ln], dt, P[P_MASS, ln],
-                        P[P_A, ln], P[Q_IM, ln], P[Q_IJ, ln], full,
+                        CC[r, ln], SN[r, ln], F[r, ln], G[r, ln], dt, P[P_A, ln],
+                        P[Q_IM, ln], P[Q_IJ, ln], full,
                     )  # fmt: skip
         # blow-up check (the first robot that fails, as engine._integrate), then commit
         for ln in range(nl):

@@ -59,26 +59,26 @@ def wheel_force(tau_r, tau_l, inv_r, half_w):
 
 
 @kernel
-def full_rhs_cs(c, s, xd, yd, thd, f, gm, m, a, inv_m, inv_j):
+def full_rhs_cs(c, s, xd, yd, thd, f, gm, a, inv_m, inv_j):
     """:func:`full_rhs` with ``(c, s) = (cos th, sin th)``, the generalised force ``(f, gm)``
     of :func:`wheel_force` and reciprocals ``inv_m = 1 / m``, ``inv_j = 1 / (I_c + m a^2)``.
 
-    Multiplications instead of divisions: a vector division costs about as much as the rest
-    of the right-hand side. Returns ``(xdot, ydot, thdot, xddot, yddot, thddot)``; the
-    position does not enter.
+    The closed-form solve of eq. (1)-(2) simplified: with ``v = xdot c + ydot s`` and
+    ``lambda = -m v thdot``, ``s r1 - c r2 = lambda`` makes the angular acceleration
+    ``alpha = gm / (I_c + m a^2)``, a function of the torques alone (constant over a sample,
+    so the two middle RK4 stages share one heading), and
+
+    ``xddot = (f/m - a thdot^2) c - (v thdot + a alpha) s``,
+    ``yddot = (f/m - a thdot^2) s + (v thdot + a alpha) c``.
+
+    Multiplications by reciprocals, no division. Returns
+    ``(xdot, ydot, thdot, xddot, yddot, thddot)``; the position does not enter.
     """
-    lam = -m * (xd * c + yd * s) * thd
-    cent = m * a * thd * thd
-    r1 = (f - cent) * c + s * lam
-    r2 = (f - cent) * s - c * lam
-    # the third row of the elimination, (r3 - a (s r1 - c r2)) / (I_c + m a^2) with
-    # r3 = gm + a lambda, simplifies exactly because s r1 - c r2 = lambda (s^2 + c^2) =
-    # lambda: the angular acceleration depends on the torques alone (constant over a
-    # sample, so the two middle RK4 stages share one heading)
-    thdd = gm * inv_j
-    xdd = r1 * inv_m - a * s * thdd
-    ydd = r2 * inv_m + a * c * thdd
-    return xd, yd, thd, xdd, ydd, thdd
+    v = xd * c + yd * s
+    alpha = gm * inv_j
+    along = f * inv_m - a * thd * thd
+    across = v * thd + a * alpha
+    return xd, yd, thd, along * c - across * s, along * s + across * c, alpha
 
 
 @kernel
