@@ -160,3 +160,27 @@ def test_obstacle_contacts_with_unequal_radii():
     assert hit.any() and not hit.all()
     # games without contact that came within the large disc's reach of some centre
     assert np.any(~hit & (res.minima[:, 2] < 1.5 + games[0].robot.body_radius))
+
+
+def test_schedules_with_segments_fast_evaders_and_moving_obstacles():
+    """Evader schedules of several segments (one faster than the speed limit, so the
+    clipped command changes per segment) and obstacles that move in some blocks only."""
+    from mesc import Evader, Obstacle, Schedule
+
+    rng = np.random.default_rng(21)
+    games = []
+    for g in _games(70, 30.0, seed=6):
+        times = (0.0, *np.sort(rng.uniform(1.0, 25.0, 3)).tolist())
+        vels = tuple(tuple(rng.uniform(-2.0, 2.0, 2).tolist()) for _ in times[:-1]) + ((3.0, 1.0),)
+        ev = g.evaders[0]
+        games.append(
+            g.replace(evaders=(Evader(ev.position, Schedule(times, vels), ev.heading, ev.speed),))
+        )
+    # the third block (games 64-69) and game 5 of the first get moving obstacles
+    for b in (5, 64, 66, 69):
+        obs = tuple(
+            Obstacle(o.position, o.radius, tuple(rng.uniform(-0.5, 0.5, 2).tolist()))
+            for o in games[b].obstacles
+        )
+        games[b] = games[b].replace(obstacles=obs)
+    _same(games)

@@ -180,8 +180,11 @@ def _block(
     # squared distances of this sample, shared by the minima, the encirclement and the ESC
     DPP = np.empty((n_p, n_p, nl))
     DPE = np.empty((n_p, nl))
-    DPO = np.empty((n_p, max(n_o, 1), nl))
     GP = np.empty((n_p, n_p, nl))  # g_ar of each pair (upper triangle)
+    # per pursuer and lane, bit o set when obstacle o is within r_obs (up to 63 obstacles;
+    # more are visited obstacle by obstacle)
+    MK = np.zeros((n_p, nl), dtype=np.int64)
+    sparse = n_o <= 63
     PSEEN = np.zeros((n_p, n_p), dtype=np.bool_)
     NEAR = np.empty(nl)
     FB = np.empty(nl, dtype=np.int64)
@@ -201,9 +204,17 @@ def _block(
     div2 = params[b0, P_DIV_SPEED] * params[b0, P_DIV_SPEED]
     divw2 = params[b0, P_DIV_TURN] * params[b0, P_DIV_TURN]
     n_live = nl
+    # static obstacles (every block of the paper's games): their positions O0 + 0 t are
+    # the same numbers at every sample, computed once
+    moving = False
+    for o in range(n_o):
+        for ln in range(nl):
+            moving |= (OV[o, 0, ln] != 0.0) | (OV[o, 1, ln] != 0.0)
+            OB[o, 0, ln] = O0[o, 0, ln] + OV[o, 0, ln] * 0.0
+            OB[o, 1, ln] = O0[o, 1, ln] + OV[o, 1, ln] * 0.0
     for k in range(n_steps + 1):
         t = k * dt
-        for o in range(n_o):
+        for o in range(n_o if moving else 0):
             for ln in range(nl):
                 OB[o, 0, ln] = O0[o, 0, ln] + OV[o, 0, ln] * t
                 OB[o, 1, ln] = O0[o, 1, ln] + OV[o, 1, ln] * t
@@ -230,33 +241,45 @@ def _block(
                 d2 = dx * dx + dy * dy
                 DPE[i, ln] = d2
                 acc_pe[ln] = min(acc_pe[ln], d2)
+            for ln in range(nl):
+                MK[i, ln] = 0
             for o in range(n_o):
+                bit = np.int64(1) << min(o, 63)
                 for ln in range(nl):
                     dx = X0[i, ln] - OB[o, 0, ln]
                     dy = X1[i, ln] - OB[o, 1, ln]
                     d2 = dx * dx + dy * dy
-                    DPO[i, o, ln] = d2
                     acc_po[ln] = min(acc_po[ln], d2)
-        for ln in range(nl):
-            if active[ln]:
-                if acc_pp[ln] < m_min[0, ln]:
-                    m_min[0, ln] = acc_pp[ln]
-                    m_t[0, ln] = t
-                if acc_pe[ln] < m_min[1, ln]:
-                    m_min[1, ln] = acc_pe[ln]
-                    m_t[1, ln] = t
-                if acc_po[ln] < m_min[2, ln]:
-                    m_min[2, ln] = acc_po[ln]
-                    m_t[2, ln] = t
-                if acc_pp[ln] < C_PP[ln] and math.isnan(c_t[0, ln]):
-                    c_t[0, ln] = t
-                if acc_pe[ln] < C_PP[ln] and math.isnan(c_t[1, ln]):
-                    c_t[1, ln] = t
-                if acc_po[ln] < C_PO[ln] and math.isnan(c_t[2, ln]):
+                    MK[i, ln] |= bit if d2 < P[P_ROBS, ln] else 0
+        rescan = False
+        for ln in range(nl):  # branch-free, so that it vectorises
+            act = active[ln]
+            a_pp = acc_pp[ln]
+            a_pe = acc_pe[ln]
+            a_po = acc_po[ln]
+            new_pp = act & (a_pp < m_min[0, ln])
+            new_pe = act & (a_pe < m_min[1, ln])
+            new_po = act & (a_po < m_min[2, ln])
+            m_t[0, ln] = t if new_pp else m_t[0, ln]
+            m_t[1, ln] = t if new_pe else m_t[1, ln]
+            m_t[2, ln] = t if new_po else m_t[2, ln]
+            m_min[0, ln] = a_pp if new_pp else m_min[0, ln]
+            m_min[1, ln] = a_pe if new_pe else m_min[1, ln]
+            m_min[2, ln] = a_po if new_po else m_min[2, ln]
+            hit_pp = act & (a_pp < C_PP[ln]) & math.isnan(c_t[0, ln])
+            hit_pe = act & (a_pe < C_PP[ln]) & math.isnan(c_t[1, ln])
+            c_t[0, ln] = t if hit_pp else c_t[0, ln]
+            c_t[1, ln] = t if hit_pe else c_t[1, ln]
+            rescan |= act & (a_po < C_PO[ln]) & math.isnan(c_t[2, ln])
+        if rescan:
+            for ln in range(nl):
+                if active[ln] and acc_po[ln] < C_PO[ln] and math.isnan(c_t[2, ln]):
                     hit = False
                     for i in range(n_p):
                         for o in range(n_o):
-                            hit |= DPO[i, o, ln] < REACH2[o, ln]
+                            dx = X0[i, ln] - OB[o, 0, ln]
+                            dy = X1[i, ln] - OB[o, 1, ln]
+                            hit |= dx * dx + dy * dy < REACH2[o, ln]
                     if hit:
                         c_t[2, ln] = t
         # encirclement (engine._group_encircled, one group)
@@ -283,20 +306,22 @@ def _block(
                     near = NEAR[ln]
                     ok[ln] &= not (near < pp_lo * pp_lo or near > pp_hi * pp_hi)
         for ln in range(nl):
-            if active[ln] and not ok[ln]:
-                last_out[ln] = t
+            last_out[ln] = t if active[ln] & ~ok[ln] else last_out[ln]
         if k == n_steps:
             break
         # 1. the evader's schedule
         for ln in range(nl):
             b = b0 + ln
+            moved = k == 0
             while seg[ln] + 1 < sched_n[b, 0] and sched_t[b, 0, seg[ln] + 1] <= t + 1e-9 * dt:
                 seg[ln] += 1
-            U0[e_row, ln], U1[e_row, ln] = clip_speed(
-                sched_v[b, 0, seg[ln], 0], sched_v[b, 0, seg[ln], 1], P[P_VMAX, ln]
-            )
+                moved = True
+            if moved:  # the clipped command is the segment's: kept until the next one
+                U0[e_row, ln], U1[e_row, ln] = clip_speed(
+                    sched_v[b, 0, seg[ln], 0], sched_v[b, 0, seg[ln], 1], P[P_VMAX, ln]
+                )
         # 2. pursuers: eq. (29)-(31) (esc.esc_gradient, esc.esc_command), one group; the
-        # squared distances are this sample's (DPE, DPP, DPO).  A pair's g_ar is the same
+        # squared distances are this sample's (DPE, DPP; obstacles' recomputed, the same).  A pair's g_ar is the same
         # for both pursuers: its square root is taken once; a term whose gate is shut in
         # every lane adds nothing: its square roots are skipped
         for i in range(n_p):
@@ -326,20 +351,42 @@ def _block(
                     inside = DPP[lo, hi, ln] < P[P_DRANGE, ln]
                     GX[ln] = GX[ln] + P[P_KAA, ln] * dx * g if inside else GX[ln]
                     GY[ln] = GY[ln] + P[P_KAA, ln] * dy * g if inside else GY[ln]
-            for o in range(n_o):
-                seen = False
+            if sparse:
+                # obstacles in range are few (a pursuer has one within r_obs about 1 % of
+                # the time): visit only those, lane by lane, from the bit mask of the
+                # minima loop, in the per-game kernel's order
                 for ln in range(nl):
-                    seen |= DPO[i, o, ln] < P[P_ROBS, ln]
-                if not seen:
-                    continue
-                for ln in range(nl):
-                    dx = X0[i, ln] - OB[o, 0, ln]
-                    dy = X1[i, ln] - OB[o, 1, ln]
-                    d2 = DPO[i, o, ln]
-                    g = math.sqrt(d2) - P[P_DIK, ln]
-                    inside = d2 < P[P_ROBS, ln]
-                    GX[ln] = GX[ln] + P[P_KAO, ln] * dx * g if inside else GX[ln]
-                    GY[ln] = GY[ln] + P[P_KAO, ln] * dy * g if inside else GY[ln]
+                    mk = MK[i, ln]
+                    if mk == 0:
+                        continue
+                    gx = GX[ln]
+                    gy = GY[ln]
+                    for o in range(n_o):
+                        if (mk >> o) & 1:
+                            dx = X0[i, ln] - OB[o, 0, ln]
+                            dy = X1[i, ln] - OB[o, 1, ln]
+                            g = math.sqrt(dx * dx + dy * dy) - P[P_DIK, ln]
+                            gx = gx + P[P_KAO, ln] * dx * g
+                            gy = gy + P[P_KAO, ln] * dy * g
+                    GX[ln] = gx
+                    GY[ln] = gy
+            else:
+                for o in range(n_o):
+                    seen = False
+                    for ln in range(nl):
+                        dx = X0[i, ln] - OB[o, 0, ln]
+                        dy = X1[i, ln] - OB[o, 1, ln]
+                        seen |= dx * dx + dy * dy < P[P_ROBS, ln]
+                    if not seen:
+                        continue
+                    for ln in range(nl):
+                        dx = X0[i, ln] - OB[o, 0, ln]
+                        dy = X1[i, ln] - OB[o, 1, ln]
+                        d2 = dx * dx + dy * dy
+                        g = math.sqrt(d2) - P[P_DIK, ln]
+                        inside = d2 < P[P_ROBS, ln]
+                        GX[ln] = GX[ln] + P[P_KAO, ln] * dx * g if inside else GX[ln]
+                        GY[ln] = GY[ln] + P[P_KAO, ln] * dy * g if inside else GY[ln]
             over = False
             for ln in range(nl):
                 if measured:  # full model: the earth velocity is the state (robot.earth_velocity)
@@ -390,7 +437,11 @@ def _block(
                     CC[r, ln], SN[r, ln], F[r, ln], G[r, ln], dt, P[P_A, ln], P[Q_IM, ln],
                     P[Q_IJ, ln], full,
                 )  # fmt: skip
+        big = False
         for r in range(n_r):
+            for ln in range(nl):
+                big |= BIG[r, ln] >= SERIES_LIMIT
+        for r in range(n_r if big else 0):
             for ln in range(nl):
                 if BIG[r, ln] >= SERIES_LIMIT:
                     (N0[r, ln], N1[r, ln], N2[r, ln], N3[r, ln], N4[r, ln], N5[r, ln]) = rk4_step_cs(
