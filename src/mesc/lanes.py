@@ -144,6 +144,17 @@ def _block(
     # contact distances, squared (engine._update_minima): robot-robot, each obstacle, and
     # the largest obstacle one
     C_PP = np.empty(nl)
+    # the encirclement bands, squared (engine._run_game): pursuer-evader, nearest pursuer
+    ENC = np.empty((4, nl))
+    for ln in range(nl):
+        pe_lo = max(P[P_DIT, ln] - enc_tol[0], 0.0)
+        pe_hi = P[P_DIT, ln] + enc_tol[0]
+        pp_lo = max(P[P_DIJ, ln] - enc_tol[1], 0.0)
+        pp_hi = P[P_DIJ, ln] + enc_tol[1]
+        ENC[0, ln] = pe_lo * pe_lo
+        ENC[1, ln] = pe_hi * pe_hi
+        ENC[2, ln] = pp_lo * pp_lo
+        ENC[3, ln] = pp_hi * pp_hi
     C_PO = np.full(nl, -math.inf)
     REACH2 = np.empty((n_o, nl))
     for ln in range(nl):
@@ -167,8 +178,8 @@ def _block(
     N3 = np.empty((n_r, nl))
     N4 = np.empty((n_r, nl))
     N5 = np.empty((n_r, nl))
-    GX = np.empty(nl)
-    GY = np.empty(nl)
+    GX = np.empty((n_p, nl))  # the gradient of eq. (30)-(31), per pursuer
+    GY = np.empty((n_p, nl))
     BIG = np.empty((n_r, nl))
     m_min = np.empty((3, nl))
     m_t = np.empty((3, nl))
@@ -227,20 +238,29 @@ def _block(
             acc_pp[ln] = m_min[0, ln]
             acc_pe[ln] = m_min[1, ln]
             acc_po[ln] = m_min[2, ln]
+        # (the same passes start the ESC's gradient: a pair's g_ar, the same for both of
+        # its pursuers, and each pursuer's target term)
         for i in range(n_p):
             for j in range(i + 1, n_p):
+                seen = False
                 for ln in range(nl):
                     dx = X0[i, ln] - X0[j, ln]
                     dy = X1[i, ln] - X1[j, ln]
                     d2 = dx * dx + dy * dy
                     DPP[i, j, ln] = d2
                     acc_pp[ln] = min(acc_pp[ln], d2)
+                    seen |= d2 < P[P_DRANGE, ln]
+                    GP[i, j, ln] = math.sqrt(d2) - P[P_DIJ, ln]
+                PSEEN[i, j] = seen
             for ln in range(nl):
                 dx = X0[i, ln] - X0[e_row, ln]
                 dy = X1[i, ln] - X1[e_row, ln]
                 d2 = dx * dx + dy * dy
                 DPE[i, ln] = d2
                 acc_pe[ln] = min(acc_pe[ln], d2)
+                h = math.sqrt(d2) - P[P_DIT, ln]
+                GX[i, ln] = P[P_KAT, ln] * dx * h
+                GY[i, ln] = P[P_KAT, ln] * dy * h
             for ln in range(nl):
                 MK[i, ln] = 0
             for o in range(n_o):
@@ -287,10 +307,8 @@ def _block(
             ok[ln] = True
         for i in range(n_p):
             for ln in range(nl):
-                pe_lo = max(P[P_DIT, ln] - enc_tol[0], 0.0)
-                pe_hi = P[P_DIT, ln] + enc_tol[0]
                 d2 = DPE[i, ln]
-                ok[ln] &= not (d2 < pe_lo * pe_lo or d2 > pe_hi * pe_hi)
+                ok[ln] &= ~((d2 < ENC[0, ln]) | (d2 > ENC[1, ln]))
             if n_p > 1:
                 for ln in range(nl):
                     NEAR[ln] = math.inf
@@ -301,10 +319,8 @@ def _block(
                     for ln in range(nl):
                         NEAR[ln] = min(NEAR[ln], DPP[lo, hi, ln])
                 for ln in range(nl):
-                    pp_lo = max(P[P_DIJ, ln] - enc_tol[1], 0.0)
-                    pp_hi = P[P_DIJ, ln] + enc_tol[1]
                     near = NEAR[ln]
-                    ok[ln] &= not (near < pp_lo * pp_lo or near > pp_hi * pp_hi)
+                    ok[ln] &= ~((near < ENC[2, ln]) | (near > ENC[3, ln]))
         for ln in range(nl):
             last_out[ln] = t if active[ln] & ~ok[ln] else last_out[ln]
         if k == n_steps:
@@ -320,26 +336,10 @@ def _block(
                 U0[e_row, ln], U1[e_row, ln] = clip_speed(
                     sched_v[b, 0, seg[ln], 0], sched_v[b, 0, seg[ln], 1], P[P_VMAX, ln]
                 )
-        # 2. pursuers: eq. (29)-(31) (esc.esc_gradient, esc.esc_command), one group; the
-        # squared distances are this sample's (DPE, DPP; obstacles' recomputed, the same).  A pair's g_ar is the same
-        # for both pursuers: its square root is taken once; a term whose gate is shut in
-        # every lane adds nothing: its square roots are skipped
+        # 2. pursuers: eq. (29)-(31) (esc.esc_gradient, esc.esc_command), one group, from
+        # the target terms and pair g_ar of the minima passes; a pair whose gate is shut in
+        # every lane adds nothing
         for i in range(n_p):
-            for j in range(i + 1, n_p):
-                seen = False
-                for ln in range(nl):
-                    seen |= DPP[i, j, ln] < P[P_DRANGE, ln]
-                PSEEN[i, j] = seen
-                if seen:
-                    for ln in range(nl):
-                        GP[i, j, ln] = math.sqrt(DPP[i, j, ln]) - P[P_DIJ, ln]
-        for i in range(n_p):
-            for ln in range(nl):
-                dx = X0[i, ln] - X0[e_row, ln]
-                dy = X1[i, ln] - X1[e_row, ln]
-                h = math.sqrt(DPE[i, ln]) - P[P_DIT, ln]
-                GX[ln] = P[P_KAT, ln] * dx * h
-                GY[ln] = P[P_KAT, ln] * dy * h
             for j in range(n_p):
                 lo, hi = min(i, j), max(i, j)
                 if j == i or not PSEEN[lo, hi]:
@@ -349,8 +349,8 @@ def _block(
                     dy = X1[i, ln] - X1[j, ln]
                     g = GP[lo, hi, ln]
                     inside = DPP[lo, hi, ln] < P[P_DRANGE, ln]
-                    GX[ln] = GX[ln] + P[P_KAA, ln] * dx * g if inside else GX[ln]
-                    GY[ln] = GY[ln] + P[P_KAA, ln] * dy * g if inside else GY[ln]
+                    GX[i, ln] = GX[i, ln] + P[P_KAA, ln] * dx * g if inside else GX[i, ln]
+                    GY[i, ln] = GY[i, ln] + P[P_KAA, ln] * dy * g if inside else GY[i, ln]
             if sparse:
                 # obstacles in range are few (a pursuer has one within r_obs about 1 % of
                 # the time): visit only those, lane by lane, from the bit mask of the
@@ -359,8 +359,8 @@ def _block(
                     mk = MK[i, ln]
                     if mk == 0:
                         continue
-                    gx = GX[ln]
-                    gy = GY[ln]
+                    gx = GX[i, ln]
+                    gy = GY[i, ln]
                     for o in range(n_o):
                         if (mk >> o) & 1:
                             dx = X0[i, ln] - OB[o, 0, ln]
@@ -368,8 +368,8 @@ def _block(
                             g = math.sqrt(dx * dx + dy * dy) - P[P_DIK, ln]
                             gx = gx + P[P_KAO, ln] * dx * g
                             gy = gy + P[P_KAO, ln] * dy * g
-                    GX[ln] = gx
-                    GY[ln] = gy
+                    GX[i, ln] = gx
+                    GY[i, ln] = gy
             else:
                 for o in range(n_o):
                     seen = False
@@ -385,8 +385,8 @@ def _block(
                         d2 = dx * dx + dy * dy
                         g = math.sqrt(d2) - P[P_DIK, ln]
                         inside = d2 < P[P_ROBS, ln]
-                        GX[ln] = GX[ln] + P[P_KAO, ln] * dx * g if inside else GX[ln]
-                        GY[ln] = GY[ln] + P[P_KAO, ln] * dy * g if inside else GY[ln]
+                        GX[i, ln] = GX[i, ln] + P[P_KAO, ln] * dx * g if inside else GX[i, ln]
+                        GY[i, ln] = GY[i, ln] + P[P_KAO, ln] * dy * g if inside else GY[i, ln]
             over = False
             for ln in range(nl):
                 if measured:  # full model: the earth velocity is the state (robot.earth_velocity)
@@ -396,8 +396,8 @@ def _block(
                     vtx = U0[e_row, ln]
                     vty = U1[e_row, ln]
                 k_esc = P[P_KESC, ln]
-                ux = vtx - k_esc * GX[ln]
-                uy = vty - k_esc * GY[ln]
+                ux = vtx - k_esc * GX[i, ln]
+                uy = vty - k_esc * GY[i, ln]
                 U0[i, ln] = ux
                 U1[i, ln] = uy
                 vmax = P[P_VMAX, ln]
