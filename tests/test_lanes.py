@@ -5,7 +5,7 @@ import pytest
 
 from mesc.engine import simulate
 from mesc.errors import ParameterError, ScenarioError
-from mesc.lanes import eligible
+from mesc.lanes import LANES, eligible
 from mesc.scenario_file import shipped
 from mesc.sweep import game_seed
 from mesc.world import Batch
@@ -32,8 +32,8 @@ def _same(games):
 
 
 def test_random_games_identical_with_a_partial_last_block():
-    """45 games (a block of 32 and one of 13), 40 s of the paper's random game."""
-    res = _same(_games(45, 40.0))
+    """A full block and one of 13 games, 40 s of the paper's random game."""
+    res = _same(_games(LANES + 13, 40.0))
     assert np.isfinite(res.minima).all()
 
 
@@ -169,15 +169,16 @@ def test_schedules_with_segments_fast_evaders_and_moving_obstacles():
 
     rng = np.random.default_rng(21)
     games = []
-    for g in _games(70, 30.0, seed=6):
+    for g in _games(2 * LANES + 6, 30.0, seed=6):
         times = (0.0, *np.sort(rng.uniform(1.0, 25.0, 3)).tolist())
         vels = tuple(tuple(rng.uniform(-2.0, 2.0, 2).tolist()) for _ in times[:-1]) + ((3.0, 1.0),)
         ev = g.evaders[0]
         games.append(
             g.replace(evaders=(Evader(ev.position, Schedule(times, vels), ev.heading, ev.speed),))
         )
-    # the third block (games 64-69) and game 5 of the first get moving obstacles
-    for b in (5, 64, 66, 69):
+    # game 5 of the first block and three of the last get moving obstacles, the middle
+    # block has none
+    for b in (5, 2 * LANES, 2 * LANES + 2, 2 * LANES + 5):
         obs = tuple(
             Obstacle(o.position, o.radius, tuple(rng.uniform(-0.5, 0.5, 2).tolist()))
             for o in games[b].obstacles

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from mesc.experiments import TABLE_III
+from mesc.experiments import table_iii
 from mesc.metrics import step_response_metrics
 from mesc.params import AutopilotParams
 
@@ -26,14 +26,15 @@ def run(variant: str, dt: float = 0.005, duration: float = 200.0):
     # Under the computed torque of eq. (9) the reduced model is v_dot = u (eq. 10-11); the
     # robot's O(a) terms are left out here.
     ap = AutopilotParams()
-    starts = np.array([r[0] for r in TABLE_III])
+    schedule = table_iii()
+    starts = np.array(schedule.times)
     x = y = th = v = w = 0.0
     n = int(round(duration / dt))
     out = np.zeros((n, 5))
     for k in range(n):
         t = k * dt
         seg = int(np.searchsorted(starts, t + 1e-9, side="right")) - 1
-        vx, vy = TABLE_III[seg][1], TABLE_III[seg][2]
+        vx, vy = schedule.velocities[seg]
         vr = math.hypot(vx, vy)
         thr = math.atan2(vy, vx)
         dx, dy = ap.k_way * dt * vx, ap.k_way * dt * vy

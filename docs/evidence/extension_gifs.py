@@ -1,6 +1,6 @@
 """Write the GIFs of docs/extensions.md (smaller than `mesc run --animate` writes).
 
-    python docs/evidence/extension_gifs.py
+python docs/evidence/extension_gifs.py
 """
 
 from pathlib import Path

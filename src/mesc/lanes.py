@@ -62,7 +62,7 @@ from .params import (
 from .robot import wheel_force
 
 #: Games per block (a few vector registers of float64 per array).
-LANES = 32
+LANES = 64
 #: Fewest games for which the lane-major loop is used automatically.
 MIN_BATCH = 16
 
