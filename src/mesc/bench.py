@@ -8,27 +8,84 @@ process, one after the other, so the ratio is measured under the same machine lo
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import time
 
 
+def wide_vector_features() -> str | None:
+    """The ``NUMBA_CPU_FEATURES`` value that lets LLVM use 512-bit vectors on this CPU
+    (its own features, ``-prefer-256-bit``), or None where the CPU has no AVX-512."""
+    import llvmlite.binding as llvm
+
+    features = llvm.get_host_cpu_features()
+    if not features.get("avx512f"):
+        return None
+    return features.flatten() + ",-prefer-256-bit"
+
+
+def _games(games: int, steps: int):
+    from .scenario_file import shipped
+    from .world import Batch
+
+    base = shipped("PEG_random")
+    sim = base.simulation.replace(duration=steps * base.simulation.dt, record_every=0)
+    return Batch.from_scenarios([base.replace(simulation=sim).realize(i) for i in range(games)])
+
+
+def lane_rate(games: int, steps: int, repeats: int = 3) -> float:
+    """Scenario-steps/s of the lane-major loop on ``games`` PEG games of ``steps`` steps
+    (best of ``repeats``, after one warm-up run)."""
+    from .engine import simulate
+
+    batch = _games(games, steps)
+    simulate(batch, check=False, lanes=True)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        simulate(batch, check=False, lanes=True)
+        best = min(best, time.perf_counter() - t0)
+    return games * steps / best
+
+
+def wide_lane_rate(games: int, steps: int, repeats: int = 3) -> float | None:
+    """:func:`lane_rate` with 512-bit vectors, measured in a child process (the setting is
+    numba's, for a whole process); None where the CPU has no AVX-512."""
+    features = wide_vector_features()
+    if features is None:
+        return None
+    code = f"from mesc.bench import lane_rate; print(lane_rate({games}, {steps}, {repeats}))"
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env=dict(os.environ, NUMBA_CPU_FEATURES=features),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return float(out.stdout.split()[-1])
+
+
 def run_bench(
-    games: int = 2000, steps: int = 4000, reference_steps: int = 1000, repeats: int = 3
+    games: int = 2000,
+    steps: int = 4000,
+    reference_steps: int = 1000,
+    repeats: int = 3,
+    wide: bool = False,
 ) -> dict:
     """Measure the engines; return rates (scenario-steps/s), ratio and settings.
 
     The lane-major loop is what ``simulate`` and sweeps use for this game; the per-game
-    kernel is what runs recorded games and the extensions."""
+    kernel is what runs recorded games and the extensions.  With ``wide`` the lane-major
+    loop is also measured with 512-bit vectors (:func:`wide_lane_rate`)."""
     import numba
 
     from .engine import simulate
     from .reference import run_reference
     from .scenario_file import shipped
-    from .world import Batch
 
     base = shipped("PEG_random")
     dt = base.simulation.dt
-    sc = base.replace(simulation=base.simulation.replace(duration=steps * dt, record_every=0))
-    batch = Batch.from_scenarios([sc.realize(i) for i in range(games)])
+    batch = _games(games, steps)
     t0 = time.perf_counter()
     simulate(batch, check=False)  # compile (or load the cache) and warm up
     warm = time.perf_counter() - t0
@@ -53,8 +110,11 @@ def run_bench(
         run_reference(ref_game, reference_steps)
         best_ref = min(best_ref, time.perf_counter() - t0)
     ref_rate = reference_steps / best_ref
+    wide_rate = wide_lane_rate(games, steps, repeats) if wide else None
     return {
         "game": "PEG_random (3 pursuers, 1 evader, 10 obstacles, dt 5 ms, full model)",
+        "wide_scenario_steps_per_s": wide_rate,
+        "wide_requested": wide,
         "engine_scenario_steps_per_s": engine_rate,
         "per_game_scenario_steps_per_s": per_game_rate,
         "reference_scenario_steps_per_s": ref_rate,
@@ -80,6 +140,21 @@ def format_bench(r: dict) -> str:
             f"| compiled batch, per game (numba, mesc.engine) | {r['per_game_scenario_steps_per_s'] / 1e6:.2f} M | the same games |",
             f"| plain-Python loop (mesc.reference) | {r['reference_scenario_steps_per_s'] / 1e3:.2f} k | 1 game x {r['reference_steps']} steps |",
             f"| ratio (lane-major / plain Python) | {r['ratio']:.0f}x | same process, same run |",
+            *_wide_rows(r),
             f"first call (compile or cache load, plus one run): {r['first_call_s']:.1f} s",
         ]
     )
+
+
+def _wide_rows(r: dict) -> list[str]:
+    if not r.get("wide_requested"):
+        return []
+    if r["wide_scenario_steps_per_s"] is None:
+        return ["| lane-major, 512-bit vectors | – | this CPU has no AVX-512 |"]
+    rate = r["wide_scenario_steps_per_s"]
+    return [
+        f"| lane-major, 512-bit vectors (NUMBA_CPU_FEATURES=<host>,-prefer-256-bit) | "
+        f"{rate / 1e6:.2f} M | the same games, in a child process |",
+        f"| ratio (lane-major 512-bit / plain Python) | {rate / r['reference_scenario_steps_per_s']:.0f}x "
+        "| same run |",
+    ]

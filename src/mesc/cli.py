@@ -108,6 +108,12 @@ def _build() -> argparse.ArgumentParser:
     be.add_argument(
         "--reference-steps", type=_positive, default=1000, help="steps of the plain-Python loop"
     )
+    be.add_argument(
+        "--wide-vectors",
+        action="store_true",
+        help="also measure the lane-major loop with 512-bit vectors (AVX-512 CPUs), in a child "
+        "process with NUMBA_CPU_FEATURES set; see docs/montecarlo.md#speed",
+    )
     return parser
 
 
@@ -218,7 +224,12 @@ def _bench(args: argparse.Namespace) -> int:
 
     print(
         format_bench(
-            run_bench(games=args.games, steps=args.steps, reference_steps=args.reference_steps)
+            run_bench(
+                games=args.games,
+                steps=args.steps,
+                reference_steps=args.reference_steps,
+                wide=args.wide_vectors,
+            )
         )
     )
     return 0

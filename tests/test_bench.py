@@ -1,0 +1,33 @@
+"""`mesc bench`: what it reports (never how fast: speed is not asserted in tests)."""
+
+import subprocess
+import sys
+
+import llvmlite.binding as llvm
+
+from mesc.bench import format_bench, run_bench, wide_vector_features
+
+
+def test_bench_reports_every_engine_and_the_ratio_of_the_same_run():
+    r = run_bench(games=20, steps=50, reference_steps=20, repeats=1)
+    for key in ("engine", "per_game", "reference"):
+        assert r[f"{key}_scenario_steps_per_s"] > 0
+    assert r["ratio"] == r["engine_scenario_steps_per_s"] / r["reference_scenario_steps_per_s"]
+    text = format_bench(r)
+    assert "lane-major" in text and "plain-Python" in text and "512-bit" not in text
+
+
+def test_wide_vector_setting_is_the_hosts_features_without_the_256_bit_preference():
+    value = wide_vector_features()
+    if not llvm.get_host_cpu_features().get("avx512f"):
+        assert value is None
+    else:
+        assert value.endswith(",-prefer-256-bit")
+        assert "+avx512f" in value.split(",")
+
+
+def test_cli_bench_options_are_validated():
+    out = subprocess.run(
+        [sys.executable, "-m", "mesc.cli", "bench", "--games", "0"], capture_output=True, text=True
+    )
+    assert out.returncode == 2 and "--games" in out.stderr and "Traceback" not in out.stderr
