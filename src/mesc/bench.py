@@ -33,6 +33,18 @@ def _games(games: int, steps: int):
     return Batch.from_scenarios([base.replace(simulation=sim).realize(i) for i in range(games)])
 
 
+def _best_rate(batch, steps: int, repeats: int, lanes: bool) -> float:
+    """Scenario-steps/s of ``simulate`` on ``batch``, best of ``repeats`` runs."""
+    from .engine import simulate
+
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        simulate(batch, check=False, lanes=lanes)
+        best = min(best, time.perf_counter() - t0)
+    return batch.size * steps / best
+
+
 def lane_rate(games: int, steps: int, repeats: int = 3) -> float:
     """Scenario-steps/s of the lane-major loop on ``games`` PEG games of ``steps`` steps
     (best of ``repeats``, after one warm-up run)."""
@@ -40,12 +52,7 @@ def lane_rate(games: int, steps: int, repeats: int = 3) -> float:
 
     batch = _games(games, steps)
     simulate(batch, check=False, lanes=True)
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        simulate(batch, check=False, lanes=True)
-        best = min(best, time.perf_counter() - t0)
-    return games * steps / best
+    return _best_rate(batch, steps, repeats, True)
 
 
 def wide_lane_rate(games: int, steps: int, repeats: int = 3) -> float | None:
@@ -91,16 +98,8 @@ def run_bench(
     warm = time.perf_counter() - t0
     simulate(batch, check=False, lanes=False)
 
-    def best_of(lanes: bool) -> float:
-        best = float("inf")
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            simulate(batch, check=False, lanes=lanes)
-            best = min(best, time.perf_counter() - t0)
-        return games * steps / best
-
-    engine_rate = best_of(True)
-    per_game_rate = best_of(False)
+    engine_rate = _best_rate(batch, steps, repeats, True)
+    per_game_rate = _best_rate(batch, steps, repeats, False)
     ref_game = base.realize(0).replace(
         simulation=base.simulation.replace(duration=reference_steps * dt)
     )
