@@ -31,3 +31,15 @@ def test_cli_bench_options_are_validated():
         [sys.executable, "-m", "mesc.cli", "bench", "--games", "0"], capture_output=True, text=True
     )
     assert out.returncode == 2 and "--games" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_a_failing_512_bit_child_is_a_clear_error(monkeypatch):
+    import pytest
+
+    from mesc import bench
+    from mesc.errors import MescError
+
+    monkeypatch.setattr(bench, "wide_vector_features", lambda: "+avx512f,-prefer-256-bit")
+    monkeypatch.setattr(bench.sys, "executable", "false")
+    with pytest.raises(MescError, match="512-bit measurement failed in its child process"):
+        bench.wide_lane_rate(4, 5, 1)

@@ -27,7 +27,10 @@ def _same(games):
     a = simulate(batch, check=False, lanes=False)
     b = simulate(batch, check=False, lanes=True)
     for name in FIELDS:
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        if x.dtype == np.float64:  # bit patterns: -0.0 is not 0.0, NaN payloads count
+            x, y = x.view(np.uint64), y.view(np.uint64)
+        np.testing.assert_array_equal(x, y, err_msg=name)
     return a
 
 
@@ -123,7 +126,9 @@ def test_mixed_target_velocity_runs_game_by_game_with_the_same_numbers():
     auto = simulate(batch, check=False)
     alone = [simulate(g, check=False, lanes=False) for g in games[:3]]
     for b, res in enumerate(alone):
-        np.testing.assert_array_equal(auto.final_state[b], res.final_state[0])
+        np.testing.assert_array_equal(
+            auto.final_state[b].view(np.uint64), res.final_state[0].view(np.uint64)
+        )
 
 
 def test_obstacle_contacts_with_unequal_radii():
@@ -185,3 +190,20 @@ def test_schedules_with_segments_fast_evaders_and_moving_obstacles():
         )
         games[b] = games[b].replace(obstacles=obs)
     _same(games)
+
+
+def test_run_lanes_refuses_outputs_that_are_not_fresh():
+    """Contacts come from the running minima, which needs minima that start at +inf."""
+    from mesc.lanes import run_lanes
+
+    batch = Batch.from_scenarios(_games(2, 1.0))
+    n = batch.size
+    state = np.zeros((n, batch.n_robots, 6))
+    out = dict(
+        mins=np.full((n, 3), np.inf), mins_t=np.full((n, 3), np.nan),
+        contact_t=np.full((n, 3), np.nan), status=np.zeros(n, np.int64),
+        fail_robot=np.full(n, -1), fail_t=np.full(n, np.nan), encircle_t=np.full(n, np.nan),
+    )  # fmt: skip
+    out["mins"][0, 1] = 4.0
+    with pytest.raises(ParameterError, match="fresh outputs"):
+        run_lanes(batch, state, 10, np.array([1.0, 0.25]), **out)

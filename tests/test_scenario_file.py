@@ -95,7 +95,7 @@ def test_random_draws_are_rejection_sampling_with_rng_uniform():
                 want.append(pt)
         g = sc.realize(seed)
         got = [p.position for p in g.pursuers[1:]] + [o.position for o in g.obstacles]
-        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+        assert got == want  # the same numbers, not close ones
 
 
 def test_same_file_and_seed_give_bit_identical_trajectories():

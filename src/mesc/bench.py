@@ -45,31 +45,54 @@ def _best_rate(batch, steps: int, repeats: int, lanes: bool) -> float:
     return batch.size * steps / best
 
 
-def lane_rate(games: int, steps: int, repeats: int = 3) -> float:
+def lane_rate(games: int, steps: int, repeats: int = 3) -> tuple[float, float]:
     """Scenario-steps/s of the lane-major loop on ``games`` PEG games of ``steps`` steps
-    (best of ``repeats``, after one warm-up run)."""
+    (best of ``repeats``) and the time of the first run (compile or cache load), in s."""
     from .engine import simulate
 
     batch = _games(games, steps)
+    t0 = time.perf_counter()
     simulate(batch, check=False, lanes=True)
-    return _best_rate(batch, steps, repeats, True)
+    first = time.perf_counter() - t0
+    return _best_rate(batch, steps, repeats, True), first
 
 
-def wide_lane_rate(games: int, steps: int, repeats: int = 3) -> float | None:
+#: Longest the 512-bit child process may take (s): it compiles every kernel on its first run.
+WIDE_TIMEOUT_S = 3600.0
+
+
+def wide_lane_rate(games: int, steps: int, repeats: int = 3) -> tuple[float, float] | None:
     """:func:`lane_rate` with 512-bit vectors, measured in a child process (the setting is
     numba's, for a whole process); None where the CPU has no AVX-512."""
+    from .errors import MescError
+
     features = wide_vector_features()
     if features is None:
         return None
-    code = f"from mesc.bench import lane_rate; print(lane_rate({games}, {steps}, {repeats}))"
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        env=dict(os.environ, NUMBA_CPU_FEATURES=features),
-        capture_output=True,
-        text=True,
-        check=True,
+    code = (
+        "from mesc.bench import lane_rate; "
+        f"print(*lane_rate({int(games)}, {int(steps)}, {int(repeats)}))"
     )
-    return float(out.stdout.split()[-1])
+    try:
+        out = subprocess.run(
+            [sys.executable, "-c", code],
+            env=dict(os.environ, NUMBA_CPU_FEATURES=features),
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=WIDE_TIMEOUT_S,
+        )
+        rate, first = (float(x) for x in out.stdout.split()[-2:])
+    except subprocess.TimeoutExpired:
+        raise MescError(
+            f"the 512-bit measurement took more than {WIDE_TIMEOUT_S:g} s in its child process"
+        ) from None
+    except (subprocess.CalledProcessError, ValueError) as exc:
+        tail = (getattr(exc, "stderr", "") or "").strip().splitlines()[-3:]
+        raise MescError(
+            "the 512-bit measurement failed in its child process: " + " | ".join(tail)
+        ) from None
+    return rate, first
 
 
 def run_bench(
@@ -109,11 +132,13 @@ def run_bench(
         run_reference(ref_game, reference_steps)
         best_ref = min(best_ref, time.perf_counter() - t0)
     ref_rate = reference_steps / best_ref
-    wide_rate = wide_lane_rate(games, steps, repeats) if wide else None
+    wide_result = wide_lane_rate(games, steps, repeats) if wide else None
     return {
         "game": "PEG_random (3 pursuers, 1 evader, 10 obstacles, dt 5 ms, full model)",
-        "wide_scenario_steps_per_s": wide_rate,
+        "wide_scenario_steps_per_s": wide_result[0] if wide_result else None,
+        "wide_first_call_s": wide_result[1] if wide_result else None,
         "wide_requested": wide,
+        "numba_cpu_features": os.environ.get("NUMBA_CPU_FEATURES"),
         "engine_scenario_steps_per_s": engine_rate,
         "per_game_scenario_steps_per_s": per_game_rate,
         "reference_scenario_steps_per_s": ref_rate,
@@ -141,6 +166,11 @@ def format_bench(r: dict) -> str:
             f"| ratio (lane-major / plain Python) | {r['ratio']:.0f}x | same process, same run |",
             *_wide_rows(r),
             f"first call (compile or cache load, plus one run): {r['first_call_s']:.1f} s",
+            *(
+                ["NUMBA_CPU_FEATURES is set in this process: every row was measured with it"]
+                if r.get("numba_cpu_features")
+                else []
+            ),
         ]
     )
 
@@ -151,9 +181,11 @@ def _wide_rows(r: dict) -> list[str]:
     if r["wide_scenario_steps_per_s"] is None:
         return ["| lane-major, 512-bit vectors | – | this CPU has no AVX-512 |"]
     rate = r["wide_scenario_steps_per_s"]
+    ratio = rate / r["reference_scenario_steps_per_s"]
     return [
         f"| lane-major, 512-bit vectors (NUMBA_CPU_FEATURES=<host>,-prefer-256-bit) | "
-        f"{rate / 1e6:.2f} M | the same games, in a child process |",
-        f"| ratio (lane-major 512-bit / plain Python) | {rate / r['reference_scenario_steps_per_s']:.0f}x "
-        "| same run |",
+        f"{rate / 1e6:.2f} M | the same games, in a child process (its first call "
+        f"{r['wide_first_call_s']:.1f} s) |",
+        f"| ratio (lane-major 512-bit / plain Python) | {ratio:.0f}x | against the plain-Python "
+        "rate above |",
     ]

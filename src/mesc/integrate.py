@@ -6,9 +6,9 @@ nonholonomic constraint of the full model, see docs/interpretation.md).
 
 The heading enters the right-hand sides only through ``cos`` and ``sin``.  The RK4 stages
 evaluate them at ``theta + d`` for small stage increments ``d``; they are formed from
-``cos theta, sin theta`` by angle addition with a Taylor series of ``cos d, sin d`` (exact to
-rounding for ``|d| < SERIES_LIMIT``), so a step costs no trigonometric call beyond the one
-the autopilot already made.  Because the angular acceleration does not depend on the state
+``cos theta, sin theta`` by angle addition with a Taylor series of ``cos d, sin d`` (within
+one ulp of libm for ``|d| < SERIES_LIMIT``), so a step costs no trigonometric call beyond the
+one the autopilot already made.  Because the angular acceleration does not depend on the state
 (the torque is held), the last two stages share one increment and the step needs two series.
 """
 
@@ -19,7 +19,7 @@ import math
 from ._jit import kernel
 from .robot import full_rhs_cs, reduced_rhs_cs, wheel_force
 
-#: Increments (rad) below which the small-angle series is used (exact to rounding there).
+#: Increments (rad) below which the small-angle series is used (within one ulp there).
 SERIES_LIMIT = 0.02
 # 1/n! ratios of the series (numerical constants of the method, not tuning)
 _I6, _I20, _I42 = 1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0
@@ -30,8 +30,9 @@ _I12, _I30 = 1.0 / 12.0, 1.0 / 30.0
 def small_sincos(d):
     """``(sin d, cos d)`` by their Taylor series through ``d^7`` and ``d^6``.
 
-    For ``|d| < SERIES_LIMIT`` the remainders (``d^9/9!`` relative, ``d^8/8!`` absolute)
-    are below 1e-18, under half an ulp: the result is exact to rounding.
+    For ``|d| < SERIES_LIMIT`` the truncation remainders (``d^9/9!`` and ``d^8/8!``, absolute)
+    are below 1e-18, far under half an ulp; with the rounding of the evaluation the result
+    is within one ulp of libm (tested).
     """
     # multiplications by the reciprocals, not divisions: a vector division costs as much
     # as the rest of the series
@@ -56,7 +57,7 @@ def _turn(c, s, sd, cd):
 
 @kernel
 def rotate_series(c, s, d):
-    """:func:`rotate` by the series alone (exact to rounding for ``|d| < SERIES_LIMIT``)."""
+    """:func:`rotate` by the series alone (for ``|d| < SERIES_LIMIT``)."""
     sd, cd = small_sincos(d)
     return _turn(c, s, sd, cd)
 

@@ -24,6 +24,7 @@ from numba import njit, prange
 from ._trig import sincos
 from .autopilot import autopilot_torque_cs
 from .engine import encircle_time, state_ok
+from .errors import ParameterError
 from .esc import clip_speed
 from .integrate import SERIES_LIMIT, rk4_step_cs, rk4_step_series
 from .params import (
@@ -521,7 +522,16 @@ def _run_blocks(
 def run_lanes(batch, state, n_steps, tol, mins, mins_t, contact_t, status, fail_robot, fail_t,
               encircle_t):  # fmt: skip
     """Advance ``state`` (B, R, 6) in place over ``n_steps``, filling the online outputs
-    like :func:`mesc.engine._run_batch` (nothing recorded)."""
+    like :func:`mesc.engine._run_batch` (nothing recorded).
+
+    The outputs must come fresh, as :func:`mesc.engine.simulate` makes them: ``mins`` all
+    ``+inf`` and ``contact_t`` all NaN (the contacts are found from the running minima,
+    which holds only from the start of a game).
+    """
+    if not (np.all(np.isposinf(mins)) and np.all(np.isnan(contact_t))):
+        raise ParameterError(
+            "`run_lanes` needs fresh outputs: `mins` all +inf and `contact_t` all NaN"
+        )
     _run_blocks(
         state, batch.sched_t, batch.sched_v, batch.sched_n, batch.obs_pos, batch.obs_vel,
         batch.obs_radius, batch.params, batch.n_pursuers, n_steps, tol, mins, mins_t,

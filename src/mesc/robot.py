@@ -66,7 +66,8 @@ def full_rhs_cs(c, s, xd, yd, thd, f, gm, a, inv_m, inv_j):
     The closed-form solve of eq. (1)-(2) simplified: with ``v = xdot c + ydot s`` and
     ``lambda = -m v thdot``, ``s r1 - c r2 = lambda`` makes the angular acceleration
     ``alpha = gm / (I_c + m a^2)``, a function of the torques alone (constant over a sample,
-    so the two middle RK4 stages share one heading), and
+    so the second and third RK4 stages have the same heading rate and one rotation takes
+    the third stage's heading to the fourth's), and
 
     ``xddot = (f/m - a thdot^2) c - (v thdot + a alpha) s``,
     ``yddot = (f/m - a thdot^2) s + (v thdot + a alpha) c``.

@@ -184,10 +184,11 @@ def _box(name: str, value) -> tuple[tuple[float, float], tuple[float, float]]:
         or arr.shape != (2, 2)
         or not np.all(np.isfinite(arr))
         or np.any(arr[:, 1] <= arr[:, 0])
+        or not np.all(np.isfinite(arr[:, 1] - arr[:, 0]))
     ):
         raise ScenarioError(
-            f"`{name}` must be [[x_min, x_max], [y_min, y_max]] with finite bounds, min < max, "
-            f"got {value!r}"
+            f"`{name}` must be [[x_min, x_max], [y_min, y_max]] with finite bounds and widths, "
+            f"min < max, got {value!r}"
         )
     return (float(arr[0, 0]), float(arr[0, 1])), (float(arr[1, 0]), float(arr[1, 1]))
 
@@ -400,9 +401,10 @@ class Scenario:
         placed += [(e.position, body) for e in self.evaders]
         placed += [(o.position, o.radius) for o in self.obstacles]
 
-        # uniform(lo, hi) is lo + (hi - lo) * random(), one double of the stream each: the
-        # doubles are drawn in blocks (the same stream, the same numbers, a fraction of the
-        # cost of a call per coordinate)
+        # Generator.uniform(lo, hi) is lo + (hi - lo) * random() in NumPy's C code, one
+        # double of the stream each: the doubles are drawn in blocks (the same stream, the
+        # same numbers where NumPy's build does not fuse that multiply-add, as on x86-64;
+        # a fraction of the cost of a call per coordinate)
         stream: list[float] = []
 
         def uniform(lo: float, hi: float) -> float:
