@@ -1,8 +1,8 @@
 """A branch-free ``sincos`` for the compiled kernels (Cephes coefficients).
 
 libm's ``sin``/``cos`` are calls the compiler cannot inline; this polynomial version is
-inlined, branch-free, and about 5 times faster in a vectorizable loop (5.1 ns vs 25.8 ns a
-pair, measured here).  Accuracy:
+inlined, branch-free, and about 5 times faster in a vectorizable loop (1.9 ns vs 9.9 ns a
+pair over 256 headings, measured here on 2026-12-14).  Accuracy:
 maximum absolute error 2.2e-16 against NumPy over 10 million points in [-200, 200] rad
 (``tests/test_engine.py``); the range reduction (pi/2 split in three parts, quadrant by rounding)
 keeps that accuracy for headings up to about 1e6 rad.
