@@ -165,6 +165,21 @@ def _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def encircle_bands(delta_it, delta_ij, tol_pe, tol_pp):
+    """Squared bands of the encirclement test (docs/interpretation.md section 8).
+
+    Returns ``(pe_lo2, pe_hi2, pp_lo2, pp_hi2)``: a pursuer's squared distance to its
+    evader within ``[max(delta_it - tol_pe, 0), delta_it + tol_pe]`` squared, and to its
+    nearest fellow pursuer within the same band around ``delta_ij`` with ``tol_pp`` (m^2).
+    """
+    pe_lo = max(delta_it - tol_pe, 0.0)
+    pe_hi = delta_it + tol_pe
+    pp_lo = max(delta_ij - tol_pp, 0.0)
+    pp_hi = delta_ij + tol_pp
+    return pe_lo * pe_lo, pe_hi * pe_hi, pp_lo * pp_lo, pp_hi * pp_hi
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def encircle_time(last_out, t, dt):
     """Time to encircle (s) seen at sample ``t``: the sample after the last one outside the
     tolerances (``last_out``, -1 if none), NaN if ``t`` itself was outside."""
@@ -291,11 +306,7 @@ def _run_game(
     z = np.zeros((n_p, N_Z))  # true ESC filter states (mesc.true_esc)
     kesc, vmax = p[P_KESC], p[P_VMAX]
     a = p[P_A]
-    pe_lo = max(p[P_DIT] - enc_tol[0], 0.0)
-    pe_hi = p[P_DIT] + enc_tol[0]
-    pp_lo = max(p[P_DIJ] - enc_tol[1], 0.0)
-    pp_hi = p[P_DIJ] + enc_tol[1]
-    pe_lo2, pe_hi2, pp_lo2, pp_hi2 = pe_lo * pe_lo, pe_hi * pe_hi, pp_lo * pp_lo, pp_hi * pp_hi
+    pe_lo2, pe_hi2, pp_lo2, pp_hi2 = encircle_bands(p[P_DIT], p[P_DIJ], enc_tol[0], enc_tol[1])
     grp = target[b].copy()
     balanced = p[P_ALLOC_RULE] > 0.5 and n_p > 0
     period = p[P_ALLOC_PERIOD]

@@ -56,24 +56,6 @@ def _turn(c, s, sd, cd):
 
 
 @kernel
-def rotate_series(c, s, d):
-    """:func:`rotate` by the series alone (for ``|d| < SERIES_LIMIT``)."""
-    sd, cd = small_sincos(d)
-    return _turn(c, s, sd, cd)
-
-
-@kernel
-def rotate(c, s, d):
-    """``(cos(th + d), sin(th + d))`` from ``c = cos th``, ``s = sin th`` and an increment ``d``.
-
-    For ``|d| < SERIES_LIMIT`` rad by :func:`small_sincos`; larger increments call
-    ``math.sin``/``math.cos``.
-    """
-    sd, cd = _sincos_step(d, False)
-    return _turn(c, s, sd, cd)
-
-
-@kernel
 def _rhs(c, s, s3, s4, s5, f, gm, a, inv_m, inv_j, full):
     if full:
         return full_rhs_cs(c, s, s3, s4, s5, f, gm, a, inv_m, inv_j)

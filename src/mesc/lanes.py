@@ -23,7 +23,7 @@ from numba import njit, prange
 
 from ._trig import sincos
 from .autopilot import autopilot_torque_cs
-from .engine import encircle_time, state_ok
+from .engine import encircle_bands, encircle_time, state_ok
 from .errors import ParameterError
 from .esc import clip_speed
 from .integrate import SERIES_LIMIT, rk4_step_cs, rk4_step_series
@@ -142,20 +142,15 @@ def _block(
             OV[o, 1, ln] = obs_vel[b0 + ln, o, 1]
             OR[o, ln] = obs_r[b0 + ln, o]
     OB = np.empty((n_o, 2, nl))
+    # the encirclement bands, squared (engine.encircle_bands)
+    ENC = np.empty((4, nl))
+    for ln in range(nl):
+        ENC[0, ln], ENC[1, ln], ENC[2, ln], ENC[3, ln] = encircle_bands(
+            P[P_DIT, ln], P[P_DIJ, ln], enc_tol[0], enc_tol[1]
+        )
     # contact distances, squared (engine._update_minima): robot-robot, each obstacle, and
     # the largest obstacle one
     C_PP = np.empty(nl)
-    # the encirclement bands, squared (engine._run_game): pursuer-evader, nearest pursuer
-    ENC = np.empty((4, nl))
-    for ln in range(nl):
-        pe_lo = max(P[P_DIT, ln] - enc_tol[0], 0.0)
-        pe_hi = P[P_DIT, ln] + enc_tol[0]
-        pp_lo = max(P[P_DIJ, ln] - enc_tol[1], 0.0)
-        pp_hi = P[P_DIJ, ln] + enc_tol[1]
-        ENC[0, ln] = pe_lo * pe_lo
-        ENC[1, ln] = pe_hi * pe_hi
-        ENC[2, ln] = pp_lo * pp_lo
-        ENC[3, ln] = pp_hi * pp_hi
     C_PO = np.full(nl, -math.inf)
     REACH2 = np.empty((n_o, nl))
     for ln in range(nl):
@@ -265,6 +260,8 @@ def _block(
             for ln in range(nl):
                 MK[i, ln] = 0
             for o in range(n_o):
+                # (with more than 63 obstacles the mask is not read; min keeps the shift
+                # defined)
                 bit = np.int64(1) << min(o, 63)
                 for ln in range(nl):
                     dx = X0[i, ln] - OB[o, 0, ln]

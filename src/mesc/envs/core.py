@@ -12,7 +12,14 @@ import math
 import numpy as np
 from numba import njit
 
-from ..engine import _encircled, _integrate, _torques, _update_minima, encircle_time
+from ..engine import (
+    _encircled,
+    _integrate,
+    _torques,
+    _update_minima,
+    encircle_bands,
+    encircle_time,
+)
 from ..esc import clip_speed
 from ..params import P_BODY_R, P_DIJ, P_DIT, P_DT, P_VMAX
 from ..robot import from_native, to_native
@@ -35,10 +42,7 @@ def _advance(
     vmax = p[P_VMAX]
     for r in range(n_r):
         cmd[r, 0], cmd[r, 1] = clip_speed(cmd[r, 0], cmd[r, 1], vmax)
-    pe_lo = max(p[P_DIT] - enc_tol[0], 0.0)
-    pe_hi = p[P_DIT] + enc_tol[0]
-    pp_lo = max(p[P_DIJ] - enc_tol[1], 0.0)
-    pp_hi = p[P_DIJ] + enc_tol[1]
+    pe_lo2, pe_hi2, pp_lo2, pp_hi2 = encircle_bands(p[P_DIT], p[P_DIJ], enc_tol[0], enc_tol[1])
     for _ in range(n_periods):
         _torques(st, cmd, tau, cs, p)
         bad = _integrate(st, tau, cs, nxt, p)
@@ -50,9 +54,7 @@ def _advance(
             obs[o, 0] = obs_pos[o, 0] + obs_vel[o, 0] * t
             obs[o, 1] = obs_pos[o, 1] + obs_vel[o, 1] * t
         _update_minima(st, n_p, n_r, obs, obs_r, n_o, body, t, mins, mins_t, contact_t)
-        if n_p > 0 and not _encircled(
-            st, n_p, target, pe_lo * pe_lo, pe_hi * pe_hi, pp_lo * pp_lo, pp_hi * pp_hi
-        ):
+        if n_p > 0 and not _encircled(st, n_p, target, pe_lo2, pe_hi2, pp_lo2, pp_hi2):
             enc[0] = t
         enc[1] = encircle_time(enc[0], t, dt)
     return k, -1
@@ -114,13 +116,8 @@ class GameStepper:
             self.contact_t,
         )
         if self.n_p:
-            from ..engine import _encircled as enc_test
-
-            lo_e = max(self.p[P_DIT] - self.enc_tol[0], 0.0)
-            hi_e = self.p[P_DIT] + self.enc_tol[0]
-            lo_p = max(self.p[P_DIJ] - self.enc_tol[1], 0.0)
-            hi_p = self.p[P_DIJ] + self.enc_tol[1]
-            if not enc_test(self.state, self.n_p, self.target, lo_e**2, hi_e**2, lo_p**2, hi_p**2):
+            bands = encircle_bands(self.p[P_DIT], self.p[P_DIJ], *self.enc_tol)
+            if not _encircled(self.state, self.n_p, self.target, *bands):
                 self.enc[0] = 0.0
             self.enc[1] = 0.0 if self.enc[0] < 0.0 else math.nan
 
