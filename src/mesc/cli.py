@@ -39,6 +39,30 @@ def _build() -> argparse.ArgumentParser:
     )
     rep.add_argument("--out", required=True, help="output folder (replaced as a whole at the end)")
     rep.add_argument("--quiet", action="store_true", help="no progress messages")
+    rep.add_argument(
+        "--ensemble",
+        type=_seed,
+        default=24,
+        metavar="N",
+        help="jittered games per ensemble of B, C1 and C2 (default 24; 0: no ensembles)",
+    )
+    rep.add_argument(
+        "--jitter-position",
+        type=float,
+        default=1e-3,
+        metavar="M",
+        help="standard deviation of the pursuers' start shifts, per axis (m; default 0.001)",
+    )
+    rep.add_argument(
+        "--jitter-heading",
+        type=float,
+        default=1e-3,
+        metavar="RAD",
+        help="standard deviation of the pursuers' heading shifts (rad; default 0.001)",
+    )
+    rep.add_argument(
+        "--ensemble-seed", type=_seed, default=0, help="seed of the ensembles' draws (default 0)"
+    )  # fmt: skip
     run = sub.add_parser("run", help="run one scenario file and write metrics, trajectory, figures")
     run.add_argument(
         "scenario", help="scenario TOML file (or a shipped name: A, B_modified, C1, ...)"
@@ -163,10 +187,20 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from .ensemble import EnsembleSpec
     from .report import EXPERIMENTS, _stderr, reproduce
 
     experiments = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
-    reproduce(args.out, experiments, model=args.model, progress=None if args.quiet else _stderr)
+    ensemble = None
+    if args.ensemble:
+        ensemble = EnsembleSpec(
+            runs=args.ensemble, position_jitter=args.jitter_position,
+            heading_jitter=args.jitter_heading, seed=args.ensemble_seed,
+        )  # fmt: skip
+    reproduce(
+        args.out, experiments, model=args.model, progress=None if args.quiet else _stderr,
+        ensemble=ensemble,
+    )  # fmt: skip
     if not args.quiet:
         _stderr(f"wrote {args.out}/metrics.json and {args.out}/report.md")
     return 0

@@ -7,13 +7,17 @@ the paper reports, keyed like ours.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from .engine import Result, simulate
-from .metrics import game_metrics, step_response_metrics
-from .params import P_KWAY, AutopilotParams, RobotParams
+from .ensemble import EnsembleSpec, ensemble_statistics, run_ensemble
+from .errors import ParameterError
+from .esc import formation_equilibrium
+from .metrics import distance_series, game_metrics, step_response_metrics
+from .params import P_KWAY, P_VMAX, AutopilotParams, RobotParams
 from .scenario_file import shipped
 from .world import Scenario, Schedule
 
@@ -64,6 +68,8 @@ class ExperimentSettings:
     duration_a: float | None = None
     duration_b: float | None = None
     duration_c: float | None = None
+    #: Ensemble run beside the nominal B, C1 and C2 (``None``: none).
+    ensemble: EnsembleSpec | None = None
 
 
 def _apply(
@@ -145,3 +151,108 @@ def run_c(number: int, settings: ExperimentSettings = ExperimentSettings()) -> t
     sc = scenario_c(number, settings)
     res = simulate(sc)
     return game_metrics(res), res
+
+
+def scenario_of(name: str, settings: ExperimentSettings = ExperimentSettings()) -> Scenario:
+    """The nominal game of experiment ``name``: "B" (the modified ESC), "C1" or "C2"."""
+    if name == "B":
+        return scenario_b("modified", settings)
+    if name in ("C1", "C2"):
+        return scenario_c(int(name[1]), settings)
+    raise ParameterError(f"`experiment` must be one of B, C1, C2 for an ensemble, got {name!r}")
+
+
+def run_ensemble_experiment(
+    name: str, settings: ExperimentSettings, record_every: int = 0
+) -> tuple[dict, Result]:
+    """Run the ensemble of experiment ``name`` (B: its modified ESC) under ``settings.ensemble``.
+
+    Returns
+    -------
+    (dict, Result)
+        :func:`mesc.ensemble.ensemble_statistics` (the ``"ensemble"`` entry of
+        ``metrics.json``) and the ensemble's batch.
+    """
+    spec = settings.ensemble or EnsembleSpec()
+    res = run_ensemble(scenario_of(name, settings), spec, record_every=record_every)
+    return ensemble_statistics(res, spec), res
+
+
+def _settling_time(result: Result, side: float, radius: float, tolerance: float) -> float | None:
+    """First recorded time from which every pursuer-pursuer and pursuer-evader distance of
+    game 0 stays within ``tolerance`` (relative) of ``side`` and ``radius``."""
+    d = distance_series(result, 0)
+    ok = np.all(np.abs(d["pursuer_pursuer"] - side) <= tolerance * side, axis=1) & np.all(
+        np.abs(d["pursuer_evader"][:, :, 0] - radius) <= tolerance * radius, axis=1
+    )
+    if not ok[-1]:
+        return None
+    bad = np.flatnonzero(~ok)
+    return float(result.t[bad[-1] + 1]) if bad.size else float(result.t[0])
+
+
+def run_b_equal_gains(
+    settings: ExperimentSettings = ExperimentSettings(), tolerance: float = 0.01
+) -> dict:
+    """Experiment B (modified ESC) with ``K_at = K_aa`` (Table IV's ``K_aa``, 0.01).
+
+    With equal gains the three-pursuer equilibrium (:func:`mesc.esc.formation_equilibrium`)
+    is ``r = (delta_it + 3 delta_ij) / (1 + 3 sqrt(3))`` = 2.9050 m, side 5.0317 m, whatever
+    the common value; the paper's B numbers (2.905, 5.032) are these to every printed digit.
+
+    Returns
+    -------
+    dict
+        ``k_at``, ``k_aa`` (equal), ``table_iv_k_at`` (the file's); ``analytic_pursuer_pursuer_m`` / ``analytic_pursuer_evader_m``;
+        the simulated ``final_pursuer_pursuer_m`` / ``final_pursuer_evader_m`` (each pair and
+        pursuer) and their means; ``settling_time_s``: the first recorded time from which
+        every distance stays within ``tolerance`` (relative, ``settling_tolerance``) of the
+        analytic values (``None`` if it never does); ``duration_s``.
+    """
+    sc = scenario_b("modified", settings)
+    esc = dataclasses.replace(sc.controller, k_at=sc.controller.k_aa)
+    res = simulate(sc.replace(controller=esc))
+    m = game_metrics(res)
+    side, radius = formation_equilibrium(len(sc.pursuers), esc)
+    return {
+        "k_at": esc.k_at,
+        "k_aa": esc.k_aa,
+        "table_iv_k_at": sc.controller.k_at,
+        "analytic_pursuer_pursuer_m": side,
+        "analytic_pursuer_evader_m": radius,
+        "final_pursuer_pursuer_m": m["final_pursuer_pursuer_m"],
+        "final_pursuer_evader_m": m["final_pursuer_evader_m"],
+        "mean_final_pursuer_pursuer_m": float(np.mean(m["final_pursuer_pursuer_m"])),
+        "mean_final_pursuer_evader_m": float(np.mean(m["final_pursuer_evader_m"])),
+        "settling_time_s": _settling_time(res, side, radius, tolerance),
+        "settling_tolerance": tolerance,
+        "duration_s": m["duration_s"],
+    }
+
+
+def pursuer_speeds(result: Result, b: int = 0) -> dict:
+    """Commanded and reached pursuer speeds of recorded game ``b``.
+
+    The speed limit (``RobotParams.speed_limit``) caps the ESC command handed to the
+    autopilot; the robot cruises at ``k1 k_way T`` = 0.985 of its command and may overshoot
+    in turns.  Returns ``speed_limit_m_s``, ``max_command_m_s`` (largest commanded speed),
+    ``time_at_limit_s`` (recorded time with a pursuer's command at the limit, summed over
+    pursuers; sample spacing times count), ``max_speed_m_s`` (largest speed a pursuer
+    reached), ``time_above_limit_s`` (recorded time with a pursuer faster than the limit,
+    summed over pursuers) and ``median_speed_m_s`` (median over pursuers and samples).
+    """
+    n_p = result.batch.n_pursuers
+    st = result.states()
+    speed = np.hypot(st["vx"][b, :, :n_p], st["vy"][b, :, :n_p])
+    cmd = np.linalg.norm(result.command[b, :, :n_p], axis=-1)
+    limit = float(result.batch.params[b, P_VMAX])
+    dt = float(result.t[1] - result.t[0]) if len(result.t) > 1 else 0.0
+    at_limit = cmd >= limit * (1.0 - 1e-9) if np.isfinite(limit) else np.zeros_like(cmd, bool)
+    return {
+        "speed_limit_m_s": limit,
+        "max_command_m_s": float(cmd.max()),
+        "time_at_limit_s": float(at_limit.sum() * dt),
+        "max_speed_m_s": float(speed.max()),
+        "time_above_limit_s": float((speed > limit).sum() * dt),
+        "median_speed_m_s": float(np.median(speed)),
+    }

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ._output import atomic_folder
+from .ensemble import EnsembleSpec, markdown_table
 from .errors import ParameterError
 from .experiments import PAPER, ExperimentSettings, run_a, run_b, run_c, scenario_c
 from .params import MODELS
@@ -47,6 +48,37 @@ def _jsonable(obj):
     if isinstance(obj, np.bool_):
         return bool(obj)
     return obj
+
+
+def _ensemble_and_equal_gains(m: dict, settings: ExperimentSettings) -> None:
+    """B's ensemble (modified ESC) and its equal-gains run, into ``m``."""
+    from .experiments import run_b_equal_gains, run_ensemble_experiment
+
+    if settings.ensemble is not None:
+        m["ensemble"], _ = run_ensemble_experiment("B", settings)
+    m["equal_gains"] = run_b_equal_gains(settings)
+
+
+def _ensemble_c(
+    name: str, m: dict, res, settings: ExperimentSettings, figures_dir: Path | None
+) -> str | None:
+    """C1/C2: pursuer speeds and the ensemble into ``m``; the band figure's file name."""
+    from .experiments import pursuer_speeds, run_ensemble_experiment
+
+    m["pursuer_speed"] = pursuer_speeds(res)
+    if settings.ensemble is None:
+        return None
+    rec = settings.ensemble.record_every if figures_dir is not None else 0
+    m["ensemble"], ens = run_ensemble_experiment(name, settings, record_every=rec)
+    if figures_dir is None:
+        return None
+    from .ensemble_plots import plot_ensemble_bands
+
+    fig_no = "12" if name == "C1" else "13"
+    fig = plot_ensemble_bands(
+        res, ens, PAPER[name], title=f"Scenario {name[1]}: nominal game and ensemble"
+    )
+    return _save(fig, figures_dir, f"fig{fig_no}e_{name}_ensemble.png")
 
 
 def run_experiments(
@@ -86,6 +118,7 @@ def run_experiments(
         elif name == "B":
             m, results = run_b(settings)
             metrics["B"] = m
+            _ensemble_and_equal_gains(m, settings)
             if figures_dir is not None:
                 esc_b = results["modified"].batch.params[0]
                 from .params import P_DIJ, P_DIT
@@ -101,6 +134,7 @@ def run_experiments(
         elif name in ("C1", "C2"):
             m, res = run_c(int(name[1]), settings)
             metrics[name] = m
+            band = _ensemble_c(name, m, res, settings, figures_dir)
             if figures_dir is not None:
                 from .params import P_DIJ, P_DIT
 
@@ -112,6 +146,7 @@ def run_experiments(
                     _save(pl.plot_distances(res, "pursuer_pursuer", reference=p[P_DIJ], title=f"Scenario {name[1]}: distance between pursuers"), figures_dir, f"fig{fig_no}c_{name}_pursuer_pursuer.png"),
                     _save(pl.plot_distances(res, "nearest_obstacle", title=f"Scenario {name[1]}: distance to the nearest obstacle"), figures_dir, f"fig{fig_no}d_{name}_nearest_obstacle.png"),
                 ]  # fmt: skip
+                figs[name] += [band] if band else []
         else:
             raise ParameterError(
                 f"`experiment` must be one of {', '.join(EXPERIMENTS)} or 'all', got {name!r}"
@@ -144,6 +179,56 @@ def _row(label: str, paper, ours) -> str:
         rel = f" ({100 * d / paper:+.1f} %)" if paper else ""
         diff = f"{_fmt(d)}{rel}"
     return f"| {label} | {_fmt(paper)} | {_fmt(ours)} | {diff} |"
+
+
+def _equal_gains_rows(b: dict, pb: dict) -> list[str]:
+    if "equal_gains" not in b:
+        return []
+    eg = b["equal_gains"]
+    k = f"K_at = K_aa = {_fmt(eg['k_at'])}"
+    return [
+        _row(f"analytic equilibrium pursuer-pursuer (m), {k}", pb["final_pursuer_pursuer_m"], eg["analytic_pursuer_pursuer_m"]),
+        _row(f"analytic equilibrium pursuer-evader (m), {k}", pb["final_pursuer_evader_m"], eg["analytic_pursuer_evader_m"]),
+        _row(f"simulated final pursuer-pursuer (m), mean of pairs, {k}", pb["final_pursuer_pursuer_m"], eg["mean_final_pursuer_pursuer_m"]),
+        _row(f"simulated final pursuer-evader (m), mean of pursuers, {k}", pb["final_pursuer_evader_m"], eg["mean_final_pursuer_evader_m"]),
+    ]  # fmt: skip
+
+
+def _equal_gains_text(b: dict) -> list[str]:
+    if "equal_gains" not in b:
+        return []
+    eg = b["equal_gains"]
+    settle = eg["settling_time_s"]
+    return [
+        "The paper's B numbers are the equilibrium of K_at = K_aa, not of Table IV's "
+        f"K_at = {_fmt(eg['table_iv_k_at'])}: with equal gains the analytic "
+        f"equilibrium is {eg['analytic_pursuer_pursuer_m']:.4f} / "
+        f"{eg['analytic_pursuer_evader_m']:.4f} m (the paper's 5.032 / 2.905 to every "
+        f"printed digit), and the simulated game with K_at = K_aa = {_fmt(eg['k_at'])} stays "
+        f"within {100 * eg['settling_tolerance']:g} % of it from "
+        f"{'–' if settle is None else _fmt(settle)} s on. Table IV's gains settle at "
+        f"{b['modified']['analytic_pursuer_pursuer_m']:.4f} / "
+        f"{b['modified']['analytic_pursuer_evader_m']:.4f} m instead.",
+        "",
+    ]
+
+
+def _ensemble_lines(c: dict, pc: dict) -> list[str]:
+    lines = []
+    if "pursuer_speed" in c:
+        sp = c["pursuer_speed"]
+        lines += [
+            f"Speeds (nominal game): the speed limit caps the ESC command at "
+            f"{_fmt(sp['speed_limit_m_s'])} m/s (commands at the limit for "
+            f"{_fmt(sp['time_at_limit_s'])} pursuer-seconds); the pursuers reach up to "
+            f"{_fmt(sp['max_speed_m_s'])} m/s (faster than the limit for "
+            f"{_fmt(sp['time_above_limit_s'])} pursuer-seconds, in turns), median "
+            f"{_fmt(sp['median_speed_m_s'])} m/s.",
+            "",
+        ]
+    if "ensemble" in c:
+        lines += markdown_table(c, c["ensemble"], pc, paper_contact="0 (no collision)")
+    return lines
 
 
 def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: ExperimentSettings) -> str:
@@ -201,7 +286,9 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
             _row("equilibrium pursuer-evader distance (m), mean of pursuers", pb["final_pursuer_evader_m"], float(np.mean(mod["final_pursuer_evader_m"]))),
             _row("analytic equilibrium pursuer-pursuer (m)", pb["final_pursuer_pursuer_m"], mod["analytic_pursuer_pursuer_m"]),
             _row("analytic equilibrium pursuer-evader (m)", pb["final_pursuer_evader_m"], mod["analytic_pursuer_evader_m"]),
+            *_equal_gains_rows(b, pb),
             "",
+            *_equal_gains_text(b),
             "| game | final pursuer-pursuer (m) | final pursuer-evader (m) | min pursuer-pursuer (m @ s) | min pursuer-evader (m @ s) | duration (s) |",
             "|---|---|---|---|---|---|",
         ]  # fmt: skip
@@ -211,6 +298,9 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
                 f"{_fmt(g['min_pursuer_pursuer_m'])} @ {_fmt(g['min_pursuer_pursuer_t_s'])} | "
                 f"{_fmt(g['min_pursuer_evader_m'])} @ {_fmt(g['min_pursuer_evader_t_s'])} | {_fmt(g['duration_s'])} |"
             )
+        if "ensemble" in b:
+            lines += ["", "Modified ESC, nominal game and ensemble:", ""]
+            lines += markdown_table(mod, b["ensemble"], None)
         lines += [""] + [f"![{f}]({f})" for f in figs.get("B", [])] + [""]
     for name in ("C1", "C2"):
         if name not in metrics:
@@ -236,6 +326,7 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
             f"| duration (s) | not given | {_fmt(c['duration_s'])} | – |",
             "",
         ]  # fmt: skip
+        lines += _ensemble_lines(c, pc)
         lines += [f"![{f}]({f})" for f in figs.get(name, [])] + [""]
     if "C1" in metrics and "C2" in metrics:
         lines += [
@@ -260,11 +351,13 @@ def reproduce(
     experiments: Sequence[str] = EXPERIMENTS,
     model: str = "full",
     progress: Callable[[str], None] | None = None,
+    ensemble: EnsembleSpec | None = EnsembleSpec(),  # noqa: B008 (frozen)
 ) -> dict:
     """Run experiments and write ``out/metrics.json``, figures and ``out/report.md``.
 
     Returns the metrics dictionary.  ``out`` is replaced as a whole only once everything
-    has been written.
+    has been written.  ``ensemble`` sets the jittered ensembles run beside B, C1 and C2
+    (:mod:`mesc.ensemble`; ``None``: none).
     """
     if model not in MODELS:
         raise ParameterError(f"`model` must be one of {', '.join(MODELS)}, got {model!r}")
@@ -273,7 +366,7 @@ def reproduce(
             raise ParameterError(
                 f"`experiment` must be one of {', '.join(EXPERIMENTS)} or 'all', got {name!r}"
             )
-    settings = ExperimentSettings(model=model)
+    settings = ExperimentSettings(model=model, ensemble=ensemble)
     with atomic_folder(out) as tmp:
         metrics, figs = run_experiments(list(experiments), settings, tmp, progress)
         metrics["paper"] = {k: v for k, v in PAPER.items() if k in metrics or k == "abstract"}
