@@ -114,3 +114,50 @@ def test_c_covers_the_paper_event_times(exp_c):
     events = [v for k, v in PAPER[f"C{n}"].items() if k.endswith("_t_s")]
     assert m["duration_s"] >= max(events)
     assert m["duration_s"] >= 100.0
+
+
+def test_b_equal_gains_analytic_equilibrium_is_the_paper_s():
+    # With K_at = K_aa the three-pursuer equilibrium does not depend on the common value:
+    # r = (delta_it + 3 delta_ij) / (1 + 3 sqrt(3)) = 2.9050 m, side sqrt(3) r = 5.0317 m,
+    # the paper's B numbers (5.032, 2.905) to every printed digit.
+    from dataclasses import replace
+
+    from mesc import EscParams, formation_equilibrium
+
+    for gain in (0.0002, 0.01, 0.3):
+        esc = replace(EscParams.table_iv(), k_at=gain, k_aa=gain)
+        side, radius = formation_equilibrium(3, esc)
+        assert side == pytest.approx(5.0317, abs=5e-5)
+        assert radius == pytest.approx(2.9050, abs=5e-5)
+        assert round(side, 3) == PAPER["B"]["modified"]["final_pursuer_pursuer_m"]
+        assert round(radius, 3) == PAPER["B"]["modified"]["final_pursuer_evader_m"]
+    # Table IV's own gains do not round to the paper's numbers
+    side, radius = formation_equilibrium(3, EscParams.table_iv())
+    assert round(side, 3) != PAPER["B"]["modified"]["final_pursuer_pursuer_m"]
+
+
+def test_b_equal_gains_simulation_settles_at_the_analytic_values():
+    from mesc.experiments import run_b_equal_gains
+
+    eg = run_b_equal_gains()
+    assert eg["k_at"] == eg["k_aa"] == 0.01
+    assert eg["table_iv_k_at"] == 0.0002
+    assert eg["analytic_pursuer_pursuer_m"] == pytest.approx(5.0317, abs=5e-5)
+    assert eg["analytic_pursuer_evader_m"] == pytest.approx(2.9050, abs=5e-5)
+    for d in eg["final_pursuer_pursuer_m"]:
+        assert d == pytest.approx(eg["analytic_pursuer_pursuer_m"], abs=1e-3)
+    for d in eg["final_pursuer_evader_m"]:
+        assert d == pytest.approx(eg["analytic_pursuer_evader_m"], abs=1e-3)
+    assert eg["settling_time_s"] is not None and eg["settling_time_s"] < 200.0
+
+
+def test_pursuer_speeds_command_capped_robot_may_exceed(exp_c):
+    from mesc.experiments import pursuer_speeds
+
+    n, _ = exp_c
+    res = simulate(scenario_c(n))
+    sp = pursuer_speeds(res)
+    assert sp["speed_limit_m_s"] == 2.5
+    assert sp["max_command_m_s"] == pytest.approx(2.5, rel=1e-9)
+    assert sp["max_command_m_s"] <= 2.5 * (1 + 1e-12)
+    assert sp["median_speed_m_s"] < 2.5
