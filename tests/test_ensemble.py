@@ -16,6 +16,7 @@ from mesc.ensemble import (
     ensemble_statistics,
     jittered,
     markdown_table,
+    minima_statistics,
     run_ensemble,
 )
 from mesc.experiments import ExperimentSettings, scenario_c
@@ -58,6 +59,17 @@ def test_jitter_moves_pursuers_only_and_is_seeded(short_c1):
         assert g.controller == short_c1.controller and g.robot == short_c1.robot
         assert g.pursuers != short_c1.pursuers
         assert [p.speed for p in g.pursuers] == [p.speed for p in short_c1.pursuers]
+
+
+def test_wilson_interval_of_the_contact_rate():
+    st = minima_statistics(
+        np.ones((20, 3)), np.where(np.arange(60).reshape(20, 3) < 15, 1.0, np.nan)
+    )
+    # rows 0-4 have a contact: 5 of 20; Wilson 95 % interval of 0.25 with n = 20
+    assert st["contact_rate"] == 0.25
+    assert st["contact_rate_ci95"] == pytest.approx([0.1119, 0.4687], abs=1e-4)
+    none = minima_statistics(np.ones((10, 3)), np.full((10, 3), np.nan))
+    assert none["contact_rate"] == 0.0 and none["contact_rate_ci95"][0] == 0.0
 
 
 def test_default_spec_is_the_issue_s_one_millimetre_one_milliradian():
@@ -123,6 +135,7 @@ def test_contact_rate_counts_games_with_any_contact():
     spec = EnsembleSpec(runs=2)
     st = ensemble_statistics(run_ensemble(sc, spec), spec)
     assert st["contact_rate"] == 1.0
+    assert st["contact_rate_ci95"][1] == 1.0 and 0.0 < st["contact_rate_ci95"][0] < 1.0
     assert st["contacts"]["pursuer_pursuer"] == 2
     assert st["min_pursuer_obstacle_m"] == {"median": None, "p10": None, "p90": None}
 

@@ -42,9 +42,9 @@ def _build() -> argparse.ArgumentParser:
     rep.add_argument(
         "--ensemble",
         type=_seed,
-        default=24,
+        default=96,
         metavar="N",
-        help="jittered games per ensemble of B, C1 and C2 (default 24; 0: no ensembles)",
+        help="jittered games per ensemble of B, C1 and C2 (default 96; 0: no ensembles)",
     )
     rep.add_argument(
         "--jitter-position",

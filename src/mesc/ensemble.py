@@ -35,7 +35,9 @@ class EnsembleSpec:
     Attributes
     ----------
     runs : int
-        Number of jittered games (the nominal game is not one of them). Default 24.
+        Number of jittered games (the nominal game is not one of them). Default 96: the
+        contact rate of C2 (about a quarter) is then known to about +-9 % (95 %); 24 games
+        leave +-17 %.
     position_jitter : float
         Standard deviation (m) of the Gaussian shift of each pursuer's start, per axis.
         Default 0.001.
@@ -50,7 +52,7 @@ class EnsembleSpec:
         it. Default 20 (0.1 s).
     """
 
-    runs: int = 24
+    runs: int = 96
     position_jitter: float = 1e-3
     heading_jitter: float = 1e-3
     seed: int = 0
@@ -134,6 +136,16 @@ def run_ensemble(scenario: Scenario, spec: EnsembleSpec, record_every: int = 0) 
     return simulate(jittered(scenario, spec), record_every=record_every)
 
 
+def _wilson(hits: int, n: int, z: float = 1.959963984540054) -> list[float] | None:
+    """95 % Wilson score interval of a proportion ``hits / n``."""
+    if n == 0:
+        return None
+    p = hits / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return [0.0 if hits == 0 else centre - half, 1.0 if hits == n else centre + half]
+
+
 def _quantiles(x: np.ndarray) -> dict:
     x = np.asarray(x, dtype=float)
     finite = x[np.isfinite(x)]
@@ -168,13 +180,45 @@ def ensemble_statistics(result: Result, spec: EnsembleSpec) -> dict:
     n = result.batch.size
     if n != spec.runs:
         raise ParameterError(f"the result has {n} games, the spec {spec.runs} runs")
-    touched = np.isfinite(result.contact_t)
     out: dict = {
         "runs": int(n),
         "position_jitter_m": float(spec.position_jitter),
         "heading_jitter_rad": float(spec.heading_jitter),
         "seed": int(spec.seed),
-        "contact_rate": float(np.mean(np.any(touched, axis=1))),
+    }
+    out.update(minima_statistics(result.minima, result.contact_t))
+    pp, pe = _final_means(result)
+    out["final_pursuer_pursuer_m"] = _quantiles(pp)
+    out["final_pursuer_evader_m"] = _quantiles(pe)
+    return out
+
+
+def minima_statistics(minima: np.ndarray, contact_t: np.ndarray) -> dict:
+    """Contact rate and quantiles of the minima of a set of games.
+
+    Parameters
+    ----------
+    minima, contact_t : ndarray, shape (G, 3)
+        ``Result.minima`` and ``Result.contact_t`` of the games (or of a subset of rows).
+
+    Returns
+    -------
+    dict
+        ``contact_rate``, its 95 % Wilson interval ``contact_rate_ci95`` ([low, high]),
+        ``contacts`` (games per kind of contact) and, for each of
+        :data:`MINIMA`, ``median``, ``p10`` and ``p90`` (see :func:`ensemble_statistics`).
+    """
+    minima = np.asarray(minima, dtype=float)
+    touched = np.isfinite(np.asarray(contact_t, dtype=float))
+    if minima.ndim != 2 or minima.shape[1] != 3 or touched.shape != minima.shape:
+        raise ParameterError(
+            f"`minima` and `contact_t` must both have shape (games, 3), got {minima.shape} "
+            f"and {touched.shape}"
+        )
+    hits = int(np.any(touched, axis=1).sum())
+    out: dict = {
+        "contact_rate": hits / len(minima) if len(minima) else None,
+        "contact_rate_ci95": _wilson(hits, len(minima)),
         "contacts": {
             "pursuer_pursuer": int(touched[:, 0].sum()),
             "pursuer_evader": int(touched[:, 1].sum()),
@@ -182,10 +226,7 @@ def ensemble_statistics(result: Result, spec: EnsembleSpec) -> dict:
         },
     }
     for col, key in enumerate(MINIMA):
-        out[key] = _quantiles(result.minima[:, col])
-    pp, pe = _final_means(result)
-    out["final_pursuer_pursuer_m"] = _quantiles(pp)
-    out["final_pursuer_evader_m"] = _quantiles(pe)
+        out[key] = _quantiles(minima[:, col])
     return out
 
 
@@ -246,11 +287,13 @@ def markdown_table(
         )
     c = ensemble["contacts"]
     n = ensemble["runs"]
+    lo, hi = ensemble["contact_rate_ci95"]
     lines += [
         f"| contact rate (games with any contact) | {paper_contact} | "
         f"{'1' if nominal.get('collision') else '0'} | {ensemble['contact_rate']:.3f} "
         f"({round(ensemble['contact_rate'] * n)} of {n}: pursuer-pursuer {c['pursuer_pursuer']}, "
-        f"pursuer-evader {c['pursuer_evader']}, pursuer-obstacle {c['pursuer_obstacle']}) | – | – |",
+        f"pursuer-evader {c['pursuer_evader']}, pursuer-obstacle {c['pursuer_obstacle']}) | "
+        f"95 % interval {lo:.3f} | {hi:.3f} |",
         "",
     ]
     return lines
