@@ -1,7 +1,7 @@
 """Evidence for docs/interpretation.md, section 11: sensitivity of C1 and C2 to the free choices.
 
-Run: ``PYTHONPATH=src .venv/bin/python docs/evidence/sensitivity.py`` (about a minute on two
-cores after compilation; ``--runs N`` sets the ensemble size, default 96).
+Run: ``PYTHONPATH=src .venv/bin/python docs/evidence/sensitivity.py`` (10 s on two cores
+after compilation, 2 x 23 x 97 games of 200 s; ``--runs N`` sets the ensemble size, default 96).
 
 Each choice the paper leaves open is varied one at a time from mesc's defaults (speed limit
 2.5 m/s, turn-rate limit 3 rad/s, d_range 7.2 m, r_obs 7.55 m, heading 0, robot radius
@@ -19,10 +19,7 @@ import dataclasses
 import math
 import time
 
-import numpy as np
-
-from mesc import simulate
-from mesc.ensemble import MINIMA, EnsembleSpec, jittered, minima_statistics
+from mesc.ensemble import MINIMA, EnsembleSpec, variant_statistics
 from mesc.experiments import scenario_c
 
 
@@ -74,32 +71,12 @@ def variants(sc) -> list[tuple[str, str, object]]:
 def run(n: int, spec: EnsembleSpec) -> list[dict]:
     """Nominal and ensemble statistics of every variant of C``n``."""
     rows = variants(scenario_c(n))
-    games = []
-    for _, _, sc in rows:
-        games += [sc, *jittered(sc, spec)]
-    res = simulate(games, record_every=0, check=False)
-    size = 1 + spec.runs
-    out = []
-    for v, (choice, value, _) in enumerate(rows):
-        sl = slice(v * size, (v + 1) * size)
-        ok = res.status[sl] == 0
-        mins, contact = res.minima[sl], res.contact_t[sl]
-        out.append(
-            {
-                "choice": choice,
-                "value": value,
-                "nominal": None if not ok[0] else mins[0],
-                "nominal_contact": bool(np.any(np.isfinite(contact[0]))),
-                "ensemble": minima_statistics(mins[1:][ok[1:]], contact[1:][ok[1:]]),
-                "diverged": int((~ok[1:]).sum()),
-                "nominal_diverged": not ok[0],
-            }
-        )
-    return out
+    stats = variant_statistics([sc for _, _, sc in rows], spec)
+    return [{"choice": c, "value": v, **st} for (c, v, _), st in zip(rows, stats, strict=True)]
 
 
 def _cells(row: dict, runs: int) -> str:
-    if row["nominal_diverged"]:
+    if row["nominal"] is None:
         nom = "diverged"
     else:
         nom = " / ".join(f"{x:.2f}" for x in row["nominal"]) + (

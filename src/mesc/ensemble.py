@@ -297,3 +297,45 @@ def markdown_table(
         "",
     ]
     return lines
+
+
+def variant_statistics(scenarios: list[Scenario], spec: EnsembleSpec) -> list[dict]:
+    """Run each scenario nominally and as an ensemble, all as one batch.
+
+    For studies of one choice at a time: the scenarios must share their simulation
+    settings and robot, evader and obstacle counts (one batch); games that blow up
+    numerically are counted, not raised, and left out of the statistics.
+
+    Parameters
+    ----------
+    scenarios : list of Scenario
+        The variants.
+    spec : EnsembleSpec
+        Ensemble size, jitter and seed (the same draws for every variant).
+
+    Returns
+    -------
+    list of dict
+        Per variant: ``nominal`` (the three minima, m, or ``None`` if it blew up),
+        ``nominal_contact`` (bool), ``ensemble`` (:func:`minima_statistics` of the games
+        that finished) and ``diverged`` (how many ensemble games blew up).
+    """
+    games: list[Scenario] = []
+    for sc in scenarios:
+        games += [sc, *jittered(sc, spec)]
+    res = simulate(games, record_every=0, check=False)
+    size = 1 + spec.runs
+    out = []
+    for n in range(len(scenarios)):
+        sl = slice(n * size, (n + 1) * size)
+        ok = res.status[sl] == 0
+        mins, contact = res.minima[sl], res.contact_t[sl]
+        out.append(
+            {
+                "nominal": [float(x) for x in mins[0]] if ok[0] else None,
+                "nominal_contact": bool(np.any(np.isfinite(contact[0]))),
+                "ensemble": minima_statistics(mins[1:][ok[1:]], contact[1:][ok[1:]]),
+                "diverged": int((~ok[1:]).sum()),
+            }
+        )
+    return out
