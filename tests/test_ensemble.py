@@ -198,3 +198,23 @@ def test_reproduce_without_ensembles(tmp_path):
     m = json.loads((out / "metrics.json").read_text())
     assert "ensemble" not in m["C1"]
     assert not (out / "fig12e_C1_ensemble.png").exists()
+
+
+def test_variant_statistics_runs_each_variant_and_counts_blow_ups(short_c1):
+    from mesc.ensemble import variant_statistics
+
+    unbounded = dataclasses.replace(
+        short_c1,
+        robot=dataclasses.replace(short_c1.robot, speed_limit=math.inf, turn_rate_limit=math.inf),
+    )
+    spec = EnsembleSpec(runs=2)
+    ok, blown = variant_statistics([short_c1, unbounded], spec)
+    alone = ensemble_statistics(run_ensemble(short_c1, spec), spec)
+    nominal = simulate(short_c1, record_every=0)
+    assert ok["nominal"] == list(nominal.minima[0])
+    assert ok["diverged"] == 0
+    for key in MINIMA:
+        assert ok["ensemble"][key] == alone[key]
+    # without both limits the loop diverges at once (docs/interpretation.md, section 5)
+    assert blown["nominal"] is None and blown["diverged"] == 2
+    assert blown["ensemble"]["contact_rate"] is None

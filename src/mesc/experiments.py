@@ -17,7 +17,7 @@ from .ensemble import EnsembleSpec, ensemble_statistics, run_ensemble
 from .errors import ParameterError
 from .esc import formation_equilibrium
 from .metrics import distance_series, game_metrics, step_response_metrics
-from .params import P_KWAY, P_VMAX, AutopilotParams, RobotParams
+from .params import P_KWAY, P_VMAX, P_WMAX, AutopilotParams, RobotParams
 from .scenario_file import shipped
 from .world import Scenario, Schedule
 
@@ -238,8 +238,10 @@ def pursuer_speeds(result: Result, b: int = 0) -> dict:
     in turns.  Returns ``speed_limit_m_s``, ``max_command_m_s`` (largest commanded speed),
     ``time_at_limit_s`` (recorded time with a pursuer's command at the limit, summed over
     pursuers; sample spacing times count), ``max_speed_m_s`` (largest speed a pursuer
-    reached), ``time_above_limit_s`` (recorded time with a pursuer faster than the limit,
-    summed over pursuers) and ``median_speed_m_s`` (median over pursuers and samples).
+    reached) and ``max_speed_t_s`` (when), ``time_above_limit_s`` (recorded time with a
+    pursuer faster than the limit, summed over pursuers), ``median_speed_m_s`` (median over
+    pursuers and samples); likewise ``turn_rate_limit_rad_s`` (the bound on the autopilot's
+    ``omega_c``) and ``max_turn_rate_rad_s`` (the largest turn rate a pursuer reached).
     """
     n_p = result.batch.n_pursuers
     st = result.states()
@@ -253,6 +255,9 @@ def pursuer_speeds(result: Result, b: int = 0) -> dict:
         "max_command_m_s": float(cmd.max()),
         "time_at_limit_s": float(at_limit.sum() * dt),
         "max_speed_m_s": float(speed.max()),
+        "max_speed_t_s": float(result.t[np.unravel_index(np.argmax(speed), speed.shape)[0]]),
         "time_above_limit_s": float((speed > limit).sum() * dt),
         "median_speed_m_s": float(np.median(speed)),
+        "turn_rate_limit_rad_s": float(result.batch.params[b, P_WMAX]),
+        "max_turn_rate_rad_s": float(np.abs(st["omega"][b, :, :n_p]).max()),
     }

@@ -222,8 +222,11 @@ def _ensemble_lines(c: dict, pc: dict) -> list[str]:
             f"{_fmt(sp['speed_limit_m_s'])} m/s (commands at the limit for "
             f"{_fmt(sp['time_at_limit_s'])} pursuer-seconds); the pursuers reach up to "
             f"{_fmt(sp['max_speed_m_s'])} m/s (faster than the limit for "
-            f"{_fmt(sp['time_above_limit_s'])} pursuer-seconds, in turns), median "
-            f"{_fmt(sp['median_speed_m_s'])} m/s.",
+            f"{_fmt(sp['time_above_limit_s'])} pursuer-seconds; fastest at "
+            f"{_fmt(sp['max_speed_t_s'])} s), median {_fmt(sp['median_speed_m_s'])} m/s. "
+            f"The turn-rate limit caps the autopilot's omega_c at "
+            f"{_fmt(sp['turn_rate_limit_rad_s'])} rad/s; the pursuers turn at up to "
+            f"{_fmt(sp['max_turn_rate_rad_s'])} rad/s.",
             "",
         ]
     if "ensemble" in c:
