@@ -1,7 +1,7 @@
-"""Evidence for docs/interpretation.md, sections 6, 7 and 12: B's gains, the geometry and timing
+"""Evidence for docs/interpretation.md, sections 6 and 7: B's gains, the geometry and timing
 of C1/C2, and readings of the paper tried and rejected.
 
-Run: ``PYTHONPATH=src .venv/bin/python docs/evidence/readings.py`` (about 50 s on two cores
+Run: ``.venv/bin/python docs/evidence/readings.py`` (about 50 s on two cores
 after compilation; ``--runs N`` sets the ensemble size, default 96).
 
 Prints

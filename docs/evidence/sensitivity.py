@@ -1,6 +1,6 @@
-"""Evidence for docs/interpretation.md, section 11: sensitivity of C1 and C2 to the free choices.
+"""Evidence for docs/interpretation.md, section 7: sensitivity of C1 and C2 to the free choices.
 
-Run: ``PYTHONPATH=src .venv/bin/python docs/evidence/sensitivity.py`` (10 s on two cores
+Run: ``.venv/bin/python docs/evidence/sensitivity.py`` (10 s on two cores
 after compilation, 2 x 23 x 97 games of 200 s; ``--runs N`` sets the ensemble size, default 96).
 
 Each choice the paper leaves open is varied one at a time from mesc's defaults (speed limit
