@@ -33,7 +33,7 @@ def test_reproduce_all_has_every_game_key(tmp_path):
     assert cli.main(["reproduce", "--out", str(out), "--quiet"]) == 0
     data = json.loads((out / "metrics.json").read_text())
     assert set(data) >= {"A", "B", "C1", "C2", "paper"}
-    assert set(data["B"]) == {"standard", "modified"}
+    assert set(data["B"]) == {"standard", "modified", "ensemble", "equal_gains"}
     keys = {
         "min_pursuer_pursuer_m", "min_pursuer_pursuer_t_s", "min_pursuer_evader_m",
         "min_pursuer_evader_t_s", "min_pursuer_obstacle_m", "min_pursuer_obstacle_t_s",

@@ -218,3 +218,20 @@ def test_variant_statistics_runs_each_variant_and_counts_blow_ups(short_c1):
     # without both limits the loop diverges at once (docs/interpretation.md, section 5)
     assert blown["nominal"] is None and blown["diverged"] == 2
     assert blown["ensemble"]["contact_rate"] is None
+
+
+def test_reproduce_b_writes_equal_gains_and_ensemble(tmp_path):
+    from mesc import cli
+
+    out = tmp_path / "r"
+    argv = ["reproduce", "--experiment", "B", "--out", str(out), "--quiet", "--ensemble", "2"]
+    assert cli.main(argv) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    eg = m["B"]["equal_gains"]
+    assert eg["k_at"] == eg["k_aa"]
+    assert eg["analytic_pursuer_pursuer_m"] == pytest.approx(5.0317, abs=5e-5)
+    assert eg["analytic_pursuer_evader_m"] == pytest.approx(2.9050, abs=5e-5)
+    assert m["B"]["ensemble"]["runs"] == 2
+    assert m["B"]["ensemble"]["min_pursuer_obstacle_m"]["median"] is None
+    report = (out / "report.md").read_text()
+    assert "K_at = K_aa = 0.01" in report and "5.0317" in report

@@ -249,6 +249,14 @@ def _fmt(x) -> str:
     return "–" if x is None else f"{float(x):.3f}"
 
 
+def _side(value: float, low: float, high: float) -> str:
+    if value < low:
+        return "no: below p10"
+    if value > high:
+        return "no: above p90"
+    return "yes"
+
+
 def markdown_table(
     nominal: dict, ensemble: dict, paper: dict | None, paper_contact: str = "–"
 ) -> list[str]:
@@ -272,8 +280,8 @@ def markdown_table(
         f"N(0, {ensemble['heading_jitter_rad'] * 1e3:g} mrad) (seed {ensemble['seed']}); "
         "p10 / p90 are the 10th and 90th percentiles over the games.",
         "",
-        "| minimum (m) | paper | nominal | ensemble median | p10 | p90 |",
-        "|---|---|---|---|---|---|",
+        "| minimum (m) | paper | nominal | ensemble median | p10 | p90 | paper within p10-p90 |",
+        "|---|---|---|---|---|---|---|",
     ]
     for key, label in zip(
         MINIMA, ("pursuer-pursuer", "pursuer-evader", "pursuer-obstacle"), strict=True
@@ -281,9 +289,11 @@ def markdown_table(
         e = ensemble[key]
         if nominal.get(key) is None and e["median"] is None:
             continue
+        pv = paper.get(key)
+        inside = "–" if pv is None or e["median"] is None else _side(pv, e["p10"], e["p90"])
         lines.append(
-            f"| {label} | {_fmt(paper.get(key))} | {_fmt(nominal.get(key))} | "
-            f"{_fmt(e['median'])} | {_fmt(e['p10'])} | {_fmt(e['p90'])} |"
+            f"| {label} | {_fmt(pv)} | {_fmt(nominal.get(key))} | "
+            f"{_fmt(e['median'])} | {_fmt(e['p10'])} | {_fmt(e['p90'])} | {inside} |"
         )
     c = ensemble["contacts"]
     n = ensemble["runs"]
@@ -293,7 +303,7 @@ def markdown_table(
         f"{'1' if nominal.get('collision') else '0'} | {ensemble['contact_rate']:.3f} "
         f"({round(ensemble['contact_rate'] * n)} of {n}: pursuer-pursuer {c['pursuer_pursuer']}, "
         f"pursuer-evader {c['pursuer_evader']}, pursuer-obstacle {c['pursuer_obstacle']}) | "
-        f"95 % interval {lo:.3f} | {hi:.3f} |",
+        f"95 % interval {lo:.3f} | {hi:.3f} | – |",
         "",
     ]
     return lines

@@ -246,9 +246,10 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
         "ours are in `docs/interpretation.md`.",
         "",
         f"Plant model: **{metrics['settings']['model']}**; sampling time T = 0.005 s, RK4; "
-        f"robot speed limit {esc_robot.speed_limit:g} m/s, turn-rate limit "
-        f"{esc_robot.turn_rate_limit:g} rad/s in B and C (not in the paper, see the "
-        "interpretation notes); the scenario files are `mesc/scenarios/*.toml`.",
+        f"limits on the commands: speed {esc_robot.speed_limit:g} m/s (the ESC command), turn rate "
+        f"{esc_robot.turn_rate_limit:g} rad/s (the autopilot's omega_c) in B and C (not in the "
+        "paper, see the interpretation notes; the speeds the robots reach are under C1 and C2); "
+        "the scenario files are `mesc/scenarios/*.toml`.",
         "",
     ]
     if "A" in metrics:
