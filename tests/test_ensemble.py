@@ -235,3 +235,20 @@ def test_reproduce_b_writes_equal_gains_and_ensemble(tmp_path):
     assert m["B"]["ensemble"]["min_pursuer_obstacle_m"]["median"] is None
     report = (out / "report.md").read_text()
     assert "K_at = K_aa = 0.01" in report and "5.0317" in report
+
+
+@pytest.mark.parametrize(
+    "extra, fragment",
+    [
+        (["--jitter-position", "-0.001"], "position_jitter"),
+        (["--jitter-heading", "nan"], "heading_jitter"),
+    ],
+)
+def test_reproduce_refuses_bad_jitter(tmp_path, capsys, extra, fragment):
+    from mesc import cli
+
+    out = tmp_path / "r"
+    assert cli.main(["reproduce", "--experiment", "C1", "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
