@@ -252,3 +252,17 @@ def test_reproduce_refuses_bad_jitter(tmp_path, capsys, extra, fragment):
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_random_scenario_is_realized_before_the_jitter():
+    from mesc import shipped
+
+    sc = shipped("PEG_random")
+    spec = EnsembleSpec(runs=2, position_jitter=1e-3)
+    games = jittered(sc, spec)
+    drawn = sc.realize()
+    for g in games:
+        assert g.random is None
+        assert g.obstacles == drawn.obstacles
+        for p, q in zip(g.pursuers, drawn.pursuers, strict=True):
+            assert math.dist(p.position, q.position) < 0.01

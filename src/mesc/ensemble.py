@@ -86,7 +86,9 @@ def jittered(scenario: Scenario, spec: EnsembleSpec) -> list[Scenario]:
     Parameters
     ----------
     scenario : Scenario
-        The nominal game.
+        The nominal game; one with random draws (``[random]``, random walks) is realized
+        first (:meth:`~mesc.world.Scenario.realize`, from its own seed), so that every member
+        jitters the same concrete game.
     spec : EnsembleSpec
         Size, jitter and seed.
 
@@ -97,6 +99,7 @@ def jittered(scenario: Scenario, spec: EnsembleSpec) -> list[Scenario]:
         ``z ~ N(0, I_2)`` and heading ``heading + spec.heading_jitter * w``, ``w ~ N(0, 1)``,
         all drawn in that order from ``numpy.random.default_rng(spec.seed)``.
     """
+    scenario = scenario.realize()
     rng = np.random.default_rng(spec.seed)
     n_p = len(scenario.pursuers)
     dpos = rng.standard_normal((spec.runs, n_p, 2)) * spec.position_jitter
