@@ -62,7 +62,7 @@ def _build() -> argparse.ArgumentParser:
     )
     rep.add_argument(
         "--ensemble-seed", type=_seed, default=0, help="seed of the ensembles' draws (default 0)"
-    )  # fmt: skip
+    )
     run = sub.add_parser("run", help="run one scenario file and write metrics, trajectory, figures")
     run.add_argument(
         "scenario", help="scenario TOML file (or a shipped name: A, B_modified, C1, ...)"
