@@ -195,10 +195,12 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
     cmd = result.command[b, keep, robot, k]
     vel = st["v" + axis][b, keep, robot]
     name = robot_label(result, robot, b)
-    fig, ax = plt.subplots(figsize=(9, 4.6), layout="constrained")
+    fig, (ax, ins) = plt.subplots(
+        1, 2, figsize=(12, 4.8), layout="constrained", gridspec_kw={"width_ratios": [3, 1]}
+    )
     ax.plot(t, cmd, color="tab:orange", lw=2.2, label=f"command v_{axis} (Table III)")
     ax.plot(
-        t, cruise * cmd, color="tab:green", lw=0.9, ls=":", label=f"{cruise:.3f} x command (cruise)"
+        t, cruise * cmd, color="tab:green", lw=3, alpha=0.45, label=f"{cruise:.3f} x command (cruise)"
     )
     ax.plot(t, vel, color="tab:blue", lw=1, label=f"{name} v_{axis}")
     ax.set_xlabel("time (s)")
@@ -216,18 +218,21 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
         before = same[same < big]
         start = int(before[-1]) + 1 if before.size else 0
         a = start + (end - start) // 2
-        ins = ax.inset_axes([0.62, 0.08, 0.36, 0.36])
         ins.plot(t[a:end], cmd[a:end], color="tab:orange", lw=2.2)
-        ins.plot(t[a:end], cruise * cmd[a:end], color="tab:green", lw=0.9, ls=":")
+        ins.plot(t[a:end], cruise * cmd[a:end], color="tab:green", lw=3, alpha=0.45)
         ins.plot(t[a:end], vel[a:end], color="tab:blue", lw=1)
         lo = min(cruise * cmd[big], cmd[big])
         hi = max(cruise * cmd[big], cmd[big])
         gap = hi - lo
         ins.set_ylim(lo - 1.5 * gap, hi + 1.5 * gap)
-        ins.tick_params(labelsize=7)
         ins.grid(True, alpha=0.3)
-        ins.set_title(f"plateau: {100 * (1 - cruise):.1f} % below", fontsize=7)
+        ins.set_xlabel("time (s)")
+        ins.set_title(
+            f"enlarged plateau: {100 * (1 - cruise):.1f} % below the command", fontsize=9
+        )
         ax.indicate_inset_zoom(ins, edgecolor="0.5")
+    else:
+        ins.set_visible(False)
     _caption(
         fig,
         f"Earth-frame velocity of the {name} (from its state) against the commanded velocity "
@@ -345,6 +350,34 @@ def _interacting_obstacles(result: Result, b: int, keep) -> np.ndarray:
         d = np.linalg.norm(pos - c[:, None, :], axis=-1)
         near[k] = bool(np.nanmin(d) < robs) if d.size else False
     return np.flatnonzero(near)
+
+
+def find_loops(result: Result, b: int = 0, window_s: float = 10.0) -> list[tuple]:
+    """Pursuers whose heading turns a full circle within ``window_s``: the loops of a path.
+
+    Returns ``(pursuer, t_start, t_end, x, y)`` per looping pursuer: the times (s) the loops
+    span and the centre of the tightest one.
+    """
+    t = result.t
+    if t.size < 3 or result.batch.n_pursuers > HANDFUL:
+        return []
+    w = max(1, int(round(window_s / (t[1] - t[0]))))
+    out = []
+    for i in range(result.batch.n_pursuers):
+        th = result.state[b, :, i, 2]
+        ok = np.isfinite(th)
+        if ok.sum() <= w:
+            continue
+        th = np.unwrap(th[ok])
+        turn = np.abs(th[w:] - th[:-w])
+        k = np.flatnonzero(turn > 2 * np.pi)
+        if k.size:
+            tt = t[ok]
+            best = int(np.argmax(turn))
+            idx = np.flatnonzero(ok)[best : best + w]
+            x, y = np.nanmean(result.state[b, idx, i, :2], axis=0)
+            out.append((i, float(tt[k[0]]), float(tt[min(k[-1] + w, len(tt) - 1)]), float(x), float(y)))
+    return out
 
 
 def plot_trajectories(
@@ -470,6 +503,21 @@ def plot_trajectories(
         az.set_ylabel("y - y_evader (m)")
         az.legend(handles=hz, fontsize=8, loc="upper right")
         note = "; right: pursuers relative to the evader over the last part of the run"
+    loops = [lp for lp in find_loops(result, b) if lp[1] <= t_end]
+    if loops:
+        target = az if detail == "obstacles" else ax
+        for n, (i, t0, t1, x, y) in enumerate(loops):
+            target.annotate(
+                f"{batch.names[i]} loops\n(t = {t0:.0f}-{t1:.0f} s)",
+                (x, y),
+                xytext=(0.03, 0.93 - 0.09 * n),
+                textcoords="axes fraction",
+                va="top",
+                fontsize=7.5,
+                color=cols[i],
+                arrowprops={"arrowstyle": "->", "color": cols[i], "lw": 0.8},
+            )
+        note += "; loops: heading turned a full circle within 10 s"
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
     what = f"first {t_end:g} s" if t_max is not None else f"{t_end:g} s"
     obs_txt = (
@@ -932,7 +980,7 @@ def animate_game(result: Result, path: str | Path | None = None, b: int = 0, *, 
 
     def paletted():
         for _, img in frames:
-            yield Image.fromarray(img).quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+            yield Image.fromarray(img).quantize(colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
 
     seq = paletted()
     first = next(seq)

@@ -44,6 +44,7 @@ def run_to_folder(
     animate: bool = False,
     progress: Callable[[str], None] | None = None,
     settings: dict | None = None,
+    html: bool = False,
 ) -> dict:
     """Run one game and write ``metrics.json``, ``trajectory.nc``, ``scenario.toml``, figures.
 
@@ -72,11 +73,18 @@ def run_to_folder(
         (tmp / "scenario.toml").write_text(dumps(game))
         say("writing trajectory.nc")
         save_dataset(result.to_dataset(), tmp / "trajectory.nc")
-        for name, fig in result.plot().items():
+        from . import plotting
+
+        for name, fig in plotting.game_figures(result).items():
             fig.savefig(tmp / f"{name}.png", dpi=110)
             plt.close(fig)
         if animate:
-            say("rendering animation.gif")
-            anim = result.animate(str(tmp / "animation.gif"))
-            plt.close(anim._fig)
+            movie = "animation.mp4" if plotting.ffmpeg_path() else "animation.gif"
+            say(f"rendering {movie}")
+            plotting.animate_game(result, tmp / movie)
+        if html:
+            from .replay import write_replay
+
+            say("writing replay.html")
+            write_replay(tmp / "trajectory.nc", tmp / "replay.html")
     return metrics
