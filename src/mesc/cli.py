@@ -47,7 +47,14 @@ def _build() -> argparse.ArgumentParser:
     run.add_argument(
         "--seed", type=_seed, default=None, help="seed of the random draws (default: the file's)"
     )
-    run.add_argument("--animate", action="store_true", help="also write animation.gif")
+    run.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write animation.mp4 (ffmpeg on the PATH) or animation.gif",
+    )
+    run.add_argument(
+        "--html", action="store_true", help="also write replay.html (interactive, offline)"
+    )
     run.add_argument("--quiet", action="store_true", help="no progress messages")
     run.add_argument(
         "--set",
@@ -56,6 +63,9 @@ def _build() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a parameter, e.g. controller.k_at=0.0005 (repeatable)",
     )
+    rp = sub.add_parser("replay", help="write the interactive HTML replay of a `mesc run` folder")
+    rp.add_argument("folder", help="folder written by `mesc run` (holds trajectory.nc)")
+    rp.add_argument("--out", default=None, help="HTML file (default: FOLDER/replay.html)")
     val = sub.add_parser("validate", help="check a scenario file without running it")
     val.add_argument("scenario", help="scenario TOML file")
     sw = sub.add_parser("sweep", help="run many random games (Monte Carlo) into Parquet chunks")
@@ -145,10 +155,17 @@ def _run(args: argparse.Namespace) -> int:
     say = None if args.quiet else _stderr
     run_to_folder(
         args.scenario, args.out, seed=args.seed, animate=args.animate, progress=say,
-        settings=parse_settings(args.set),
+        settings=parse_settings(args.set), html=args.html,
     )  # fmt: skip
     if say:
         say(f"wrote {args.out}/metrics.json, trajectory.nc and figures")
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from .replay import write_replay
+
+    print(f"wrote {write_replay(args.folder, args.out)}")
     return 0
 
 
@@ -246,6 +263,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command == "validate":
             return _validate(args)
+        if args.command == "replay":
+            return _replay(args)
         if args.command == "sweep":
             return _sweep(args)
         if args.command == "summarize":

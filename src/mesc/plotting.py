@@ -200,7 +200,12 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
     )
     ax.plot(t, cmd, color="tab:orange", lw=2.2, label=f"command v_{axis} (Table III)")
     ax.plot(
-        t, cruise * cmd, color="tab:green", lw=3, alpha=0.45, label=f"{cruise:.3f} x command (cruise)"
+        t,
+        cruise * cmd,
+        color="tab:green",
+        lw=3,
+        alpha=0.45,
+        label=f"{cruise:.3f} x command (cruise)",
     )
     ax.plot(t, vel, color="tab:blue", lw=1, label=f"{name} v_{axis}")
     ax.set_xlabel("time (s)")
@@ -227,9 +232,7 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
         ins.set_ylim(lo - 1.5 * gap, hi + 1.5 * gap)
         ins.grid(True, alpha=0.3)
         ins.set_xlabel("time (s)")
-        ins.set_title(
-            f"enlarged plateau: {100 * (1 - cruise):.1f} % below the command", fontsize=9
-        )
+        ins.set_title(f"enlarged plateau: {100 * (1 - cruise):.1f} % below the command", fontsize=9)
         ax.indicate_inset_zoom(ins, edgecolor="0.5")
     else:
         ins.set_visible(False)
@@ -299,7 +302,11 @@ def _draw_paths(ax, result: Result, b: int, keep, plt, cols, lw_scale: float = 1
         uniq = list(dict.fromkeys(pc))
         for u in uniq[:6]:
             idx = [i for i in range(n_p) if pc[i] == u]
-            txt = f"pursuers ({len(idx)})" if len(uniq) == 1 else f"pursuers of one group ({len(idx)})"
+            txt = (
+                f"pursuers ({len(idx)})"
+                if len(uniq) == 1
+                else f"pursuers of one group ({len(idx)})"
+            )
             handles.append(Line2D([], [], color=u, lw=1, label=txt))
     else:
         for i in range(n_p):
@@ -376,7 +383,9 @@ def find_loops(result: Result, b: int = 0, window_s: float = 10.0) -> list[tuple
             best = int(np.argmax(turn))
             idx = np.flatnonzero(ok)[best : best + w]
             x, y = np.nanmean(result.state[b, idx, i, :2], axis=0)
-            out.append((i, float(tt[k[0]]), float(tt[min(k[-1] + w, len(tt) - 1)]), float(x), float(y)))
+            out.append(
+                (i, float(tt[k[0]]), float(tt[min(k[-1] + w, len(tt) - 1)]), float(x), float(y))
+            )
     return out
 
 
@@ -458,7 +467,9 @@ def plot_trajectories(
         box = np.concatenate([c - dik - 2, c + dik + 2])
         _frame(az, box, pad=0.0)
         ax.indicate_inset_zoom(az, edgecolor="0.4")
-        az.set_title(f"enlarged: the {near.size} obstacle(s) within r_obs of a pursuer", fontsize=10)
+        az.set_title(
+            f"enlarged: the {near.size} obstacle(s) within r_obs of a pursuer", fontsize=10
+        )
         az.grid(True, alpha=0.3)
         az.set_xlabel("x (m)")
         note = "; right: enlarged view where the obstacle term acts"
@@ -591,7 +602,9 @@ def distance_curves(result: Result, which: str, b: int = 0, max_points: int = MA
         pe = np.linalg.norm(pos[:, :n_p, None, :] - pos[:, None, n_p:, :], axis=-1)
         if n_p * n_e <= HANDFUL:
             out["curves"] = pe.reshape(len(t), -1)
-            out["labels"] = [f"{names[i]} - {names[n_p + e]}" for i in range(n_p) for e in range(n_e)]
+            out["labels"] = [
+                f"{names[i]} - {names[n_p + e]}" for i in range(n_p) for e in range(n_e)
+            ]
             return out
         if group is not None:
             vals = np.take_along_axis(pe, group[:, :, None], axis=2)[:, :, 0]
@@ -643,12 +656,22 @@ def _draw_curves(ax, data: dict, cols) -> list:
         n = data["curves"].shape[1]
         for c in range(n):
             lw = 1.0 + 0.9 * (n - 1 - c) / max(1, n - 1)
-            (h,) = ax.plot(t, data["curves"][:, c], lw=lw, color=cols[c % len(cols)], label=data["labels"][c])
+            (h,) = ax.plot(
+                t, data["curves"][:, c], lw=lw, color=cols[c % len(cols)], label=data["labels"][c]
+            )
             hs.append(h)
     else:
         s = data["stats"]
-        hs.append(ax.fill_between(t, s["min"], s["max"], color="tab:blue", alpha=0.15, lw=0, label="min-max"))
-        hs.append(ax.fill_between(t, s["p10"], s["p90"], color="tab:blue", alpha=0.3, lw=0, label="10-90 %"))
+        hs.append(
+            ax.fill_between(
+                t, s["min"], s["max"], color="tab:blue", alpha=0.15, lw=0, label="min-max"
+            )
+        )
+        hs.append(
+            ax.fill_between(
+                t, s["p10"], s["p90"], color="tab:blue", alpha=0.3, lw=0, label="10-90 %"
+            )
+        )
         (h,) = ax.plot(t, s["median"], color="tab:blue", lw=1.2, label="median")
         hs.append(h)
         (h,) = ax.plot(t, s["min"], color="navy", lw=0.8, label="minimum")
@@ -733,9 +756,7 @@ def plot_distances(
     handles = []
     for n, ax in enumerate(axes):
         hs = _draw_curves(ax, data, cols)
-        rh = [
-            ax.axhline(v, ls=ls, color=c, lw=1.0, label=lab, zorder=1) for v, ls, c, lab in refs
-        ]
+        rh = [ax.axhline(v, ls=ls, color=c, lw=1.0, label=lab, zorder=1) for v, ls, c, lab in refs]
         if n == 0:
             handles = hs + rh
         ax.set_xlabel("time (s)")
@@ -934,7 +955,9 @@ def ffmpeg_path() -> str | None:
     return shutil.which("ffmpeg")
 
 
-def animate_game(result: Result, path: str | Path | None = None, b: int = 0, *, fps: int = 15, **options):
+def animate_game(
+    result: Result, path: str | Path | None = None, b: int = 0, *, fps: int = 15, **options
+):
     """Animate game ``b`` into ``path``: MP4 (``.mp4``, needs ffmpeg) or GIF (other suffix).
 
     ``options`` go to :func:`animation_frames` (``seconds_per_frame``, ``trail_s``,
@@ -980,7 +1003,9 @@ def animate_game(result: Result, path: str | Path | None = None, b: int = 0, *, 
 
     def paletted():
         for _, img in frames:
-            yield Image.fromarray(img).quantize(colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+            yield Image.fromarray(img).quantize(
+                colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE
+            )
 
     seq = paletted()
     first = next(seq)
