@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -81,7 +82,9 @@ def test_library_api_mirrors_the_cli():
     assert set(m) >= {"min_pursuer_pursuer_m", "final_pursuer_evader_m", "collision"}
     df = res.to_pandas()
     assert list(df.index.names) == ["time", "robot"] and "tau_l" in df
-    figs = res.plot()
+    from mesc.plotting import game_figures
+
+    figs = game_figures(res)
     assert set(figs) == {"trajectories", "pursuer_pursuer", "pursuer_evader", "nearest_obstacle"}
     import matplotlib.pyplot as plt
 
@@ -90,17 +93,15 @@ def test_library_api_mirrors_the_cli():
 
 
 def test_animation_gif(tmp_path):
+    from mesc.plotting import animate_game
+
     sc = mesc.shipped("C1")
     res = mesc.simulate(sc.replace(simulation=sc.simulation.replace(duration=6.0, record_every=20)))
-    path = tmp_path / "a.gif"
-    anim = res.animate(str(path), seconds_per_frame=1.0)
+    path = animate_game(res, tmp_path / "a.gif", seconds_per_frame=1.0)
     from PIL import Image
 
     im = Image.open(path)
     assert im.n_frames == 7
-    import matplotlib.pyplot as plt
-
-    plt.close(anim._fig)
 
 
 def test_animate_flag(tmp_path):
@@ -108,7 +109,8 @@ def test_animate_flag(tmp_path):
     path = tmp_path / "s.toml"
     mesc.dump_scenario(sc.replace(simulation=sc.simulation.replace(duration=3.0)), path)
     assert cli.main(["run", str(path), "--out", str(tmp_path / "o"), "--animate", "--quiet"]) == 0
-    assert (tmp_path / "o" / "animation.gif").stat().st_size > 1000
+    movie = "animation.mp4" if shutil.which("ffmpeg") else "animation.gif"
+    assert (tmp_path / "o" / movie).stat().st_size > 1000
 
 
 def test_interrupted_run_leaves_no_folder(tmp_path, monkeypatch, capsys):

@@ -80,7 +80,8 @@ def analytic_equilibrium(result: Result, b: int = 0) -> tuple[float | None, floa
     """Analytic (pursuer-pursuer, pursuer-evader) equilibrium distances (m) of game ``b``.
 
     :func:`mesc.esc.formation_equilibrium` for the largest group, for the paper's standard
-    and modified laws; ``(None, None)`` otherwise.
+    and modified laws and groups of at most :data:`HANDFUL` pursuers (a regular polygon);
+    ``(None, None)`` otherwise.
     """
     from .esc import formation_equilibrium
     from .params import unpack_esc
@@ -91,6 +92,8 @@ def analytic_equilibrium(result: Result, b: int = 0) -> tuple[float | None, floa
         return None, None
     group = result.batch.target[b] if result.group_final is None else result.group_final[b]
     n = int(np.bincount(group, minlength=1).max())
+    if n > HANDFUL:
+        return None, None
     side, radius = formation_equilibrium(n, esc)
     ok = [x if x is not None and math.isfinite(x) else None for x in (side, radius)]
     return (ok[0] if n > 1 else None), ok[1]
@@ -475,7 +478,7 @@ def plot_trajectories(
         note = "; right: enlarged view where the obstacle term acts"
     elif detail == "formation":
         ev = n_p
-        settle = result.t >= result.t[-1] - max(0.1 * result.t[-1], 5.0)
+        settle = result.t >= 0.9 * result.t[-1]
         rel = result.state[b, settle, :n_p, :2] - result.state[b, settle, ev : ev + 1, :2]
         rel = rel[_keep(len(rel))]
         side, radius = analytic_equilibrium(result, b)
@@ -503,13 +506,10 @@ def plot_trajectories(
                 txt += f", analytic {side:.3f} m"
             az.text(0.02, 0.02, txt, transform=az.transAxes, fontsize=7.5, va="bottom")
         az.plot(0, 0, "*", color=cols[ev], ms=12, mec="k", mew=0.5)
-        lim = max(dit, radius or 0, float(np.nanmax(np.abs(rel)))) * 1.25
-        az.set_xlim(-lim, lim)
-        az.set_ylim(-lim, lim)
-        az.set_aspect("equal", adjustable="box")
+        _frame(az, np.concatenate([rel.reshape(-1, 2), [[-dit, -dit], [dit, dit]]]), pad=0.12)
         az.grid(True, alpha=0.3)
         t0 = float(result.t[settle][0])
-        az.set_title(f"settled formation, t ≥ {t0:g} s (evader at 0)", fontsize=10)
+        az.set_title(f"formation, last 10 % of the run (t ≥ {t0:g} s; evader at 0)", fontsize=10)
         az.set_xlabel("x - x_evader (m)")
         az.set_ylabel("y - y_evader (m)")
         az.legend(handles=hz, fontsize=8, loc="upper right")
@@ -808,6 +808,7 @@ def plot_distances(
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
     pop = data.get("what")
     extra = f"; bands over {pop}" if pop else ""
+    extra = extra.replace("each of ", "the ").replace("pursuers' distance", "pursuers, each one's distance")
     _caption(fig, f"Distance {what}, centre to centre (m){extra}; contact when below the red line.")
     return fig
 

@@ -1,0 +1,214 @@
+"""Figures (mesc.plotting) and frames (mesc.envs.render) checked as what a reader sees:
+limits that contain the robots, legend entries, reference lines, bands for many robots."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+import mesc
+from mesc import plotting as pl
+from mesc.envs.render import auto_window, render_frame, robot_colors
+
+
+def _short(name: str, duration: float, record_every: int = 4):
+    sc = mesc.shipped(name)
+    sim = sc.simulation.replace(duration=duration, record_every=record_every)
+    return mesc.simulate(sc.replace(simulation=sim))
+
+
+@pytest.fixture(scope="module")
+def c1():
+    return _short("C1", 40.0)
+
+
+def _labels(fig) -> list[str]:
+    out = []
+    for leg in fig.legends:
+        out += [t.get_text() for t in leg.get_texts()]
+    for ax in fig.axes:
+        if ax.get_legend() is not None:
+            out += [t.get_text() for t in ax.get_legend().get_texts()]
+    return out
+
+
+def _contains(ax, pts) -> bool:
+    x0, x1 = sorted(ax.get_xlim())
+    y0, y1 = sorted(ax.get_ylim())
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    return bool(
+        np.all((pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1))
+    )
+
+
+def test_trajectories_frame_every_robot_and_carry_a_complete_legend(c1):
+    fig = pl.plot_trajectories(c1, title="C1")
+    main = fig.axes[0]
+    assert _contains(main, c1.state[0, :, :, :2].reshape(-1, 2))
+    # framed on the robots: no more than 25 % margin beyond their extent on either axis
+    pos = c1.state[0, :, :, :2].reshape(-1, 2)
+    for lim, k in ((main.get_xlim(), 0), (main.get_ylim(), 1)):
+        assert (lim[1] - lim[0]) < 1.25 * max(np.ptp(pos[:, k]), 4.0) * 1.2
+    labels = _labels(fig)
+    for want in ("pursuer 0", "pursuer 1", "pursuer 2", "evader 0", "start", "end (pursuer)"):
+        assert want in labels
+    assert "obstacle (radius 1 m)" in labels
+    assert "safe distance δ_ik = 8 m" in labels and "detection r_obs = 7.55 m" in labels
+    # C1's pursuers meet obstacles: a second, enlarged panel
+    assert len(fig.axes) == 2 and "enlarged" in fig.axes[1].get_title()
+    assert any("centre" in t.get_text() for t in fig.texts)  # the caption
+    plt.close(fig)
+
+
+def test_distance_figures_draw_desired_analytic_and_contact_lines(c1):
+    fig = pl.plot_distances(c1, "pursuer_evader")
+    labels = _labels(fig)
+    assert "desired δ_it = 3 m" in labels
+    assert any(lab.startswith("analytic equilibrium") for lab in labels)
+    assert "contact 2 r_body = 0.6 m" in labels
+    ax = fig.axes[0]
+    top = max(np.nanmax(line.get_ydata()) for line in ax.get_lines())
+    assert ax.get_ylim()[1] >= top
+    assert any("centre to centre" in t.get_text() for t in fig.texts)
+    plt.close(fig)
+
+
+def test_nearest_obstacle_figure_keeps_every_curve_in_its_whole_run_panel(c1):
+    fig = pl.plot_distances(c1, "nearest_obstacle")
+    whole, enlarged = fig.axes[:2]
+    curves = [ln.get_ydata() for ln in whole.get_lines() if len(ln.get_ydata()) > 2]
+    assert curves and whole.get_ylim()[1] >= max(np.nanmax(c) for c in curves)
+    assert enlarged.get_ylim()[1] < whole.get_ylim()[1]
+    assert "contact r_obs. + r_body = 1.3 m" in _labels(fig)
+    plt.close(fig)
+
+
+def test_long_runs_get_a_transient_panel():
+    res = _short("B_modified", 500.0, record_every=100)
+    fig = pl.plot_distances(res, "pursuer_pursuer")
+    assert fig.axes[0].get_xlim() == (0.0, 100.0)
+    assert fig.axes[1].get_xlim()[1] == pytest.approx(res.t[-1])
+    plt.close(fig)
+
+
+def test_game_figures_of_a_game_and_of_the_autopilot_test(c1):
+    figs = pl.game_figures(c1)
+    assert set(figs) == {"trajectories", "pursuer_pursuer", "pursuer_evader", "nearest_obstacle"}
+    for f in figs.values():
+        plt.close(f)
+    a = _short("A", 45.0, record_every=2)
+    figs = pl.game_figures(a)
+    assert set(figs) == {"path_vs_waypoint", "velocity_x", "velocity_y"}
+    labels = _labels(figs["velocity_x"]) + _labels(figs["path_vs_waypoint"])
+    assert not any("evader" in lab for lab in labels)
+    assert "robot v_x" in labels and "0.985 x command (cruise)" in labels
+    assert any("0.985" in t.get_text() for t in figs["velocity_x"].texts)
+    for f in figs.values():
+        plt.close(f)
+
+
+def _crowd(n_p: int, duration: float):
+    side = int(np.ceil(np.sqrt(n_p)))
+    ps = tuple(mesc.Pursuer((6.0 * (i % side), 6.0 * (i // side))) for i in range(n_p))
+    sc = mesc.Scenario(
+        pursuers=ps,
+        evaders=(mesc.Evader((3.0 * side, -15.0), mesc.Schedule.constant((0.5, 0.0))),),
+    )
+    return sc.replace(simulation=sc.simulation.replace(duration=duration, record_every=10))
+
+
+def test_many_pursuers_give_bands_not_one_line_per_pair():
+    res = mesc.simulate(_crowd(20, 2.0))
+    fig = pl.plot_distances(res, "pursuer_pursuer")
+    labels = _labels(fig)
+    assert {"median", "minimum", "min-max", "10-90 %"} <= set(labels)
+    assert len(fig.axes[0].get_lines()) < 10  # not 190 pair lines
+    # the minimum drawn is the minimum over all pairs
+    d = pl.distance_curves(res, "pursuer_pursuer")
+    pos = res.state[0, :: max(1, len(res.t) // len(d["t"])), :20, :2][: len(d["t"])]
+    pair_min = np.min(
+        np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1) + np.eye(20)[None] * 1e9, axis=(1, 2)
+    )
+    assert np.allclose(d["stats"]["min"], pair_min)
+    plt.close(fig)
+    fig = pl.plot_trajectories(res)
+    assert len(fig.legends[0].get_texts()) < 10
+    plt.close(fig)
+
+
+def test_two_evaders_are_distinguishable():
+    sc = mesc.load_scenario("examples/two_evaders.toml")
+    res = mesc.simulate(sc.replace(simulation=sc.simulation.replace(duration=5.0)))
+    fig = pl.plot_trajectories(res)
+    ev = {ln.get_label(): ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("evader")}
+    assert set(ev) == {"evader 0", "evader 1"}
+    a, b = ev.values()
+    assert a.get_color() != b.get_color() and a.get_linestyle() != b.get_linestyle()
+    plt.close(fig)
+
+
+def test_200_pursuer_game_with_figures_stays_under_1_gb():
+    code = textwrap.dedent(
+        """
+        import json, resource, sys, tempfile
+        sys.path.insert(0, "tests")
+        import matplotlib; matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import mesc
+        from mesc import plotting as pl
+        from test_plotting import _crowd
+        res = mesc.simulate(_crowd(200, 5.0))
+        out = tempfile.mkdtemp()
+        names = []
+        for name, fig in pl.game_figures(res).items():
+            fig.savefig(f"{out}/{name}.png", dpi=110); plt.close(fig); names.append(name)
+        print(json.dumps({"rss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, "figs": names}))
+        """
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    info = json.loads(run.stdout.strip().splitlines()[-1])
+    assert set(info["figs"]) == {"trajectories", "pursuer_pursuer", "pursuer_evader"}
+    assert info["rss_kb"] < 1024 * 1024, info
+
+
+# ---------------------------------------------------------------- frames and animation
+
+
+def test_render_frame_draws_each_robot_where_it_is():
+    pos = np.array([[0.0, 0.0], [5.0, 5.0], [-6.0, 2.0]])
+    img = render_frame(pos, np.zeros(3), 2, window=(0.0, 0.0, 10.0), size=(400, 400), legend=False)
+    assert img.shape == (400, 400, 3) and img.dtype == np.uint8
+    cols = robot_colors(2, 1)
+    for r, (x, y) in enumerate(pos):
+        u, v = int(200 + x * 20), int(200 - y * 20)
+        want = np.array([int(cols[r][i : i + 2], 16) for i in (1, 3, 5)])
+        assert np.abs(img[v, u].astype(int) - want).max() <= 8, (r, img[v, u], want)
+
+
+def test_animation_window_contains_every_robot_at_every_frame(c1):
+    pos = c1.state[0, :, :, :2]
+    frames = np.arange(0, len(c1.t), 25)
+    win = pl._windows(pos, frames, 10, 10.0, 4.0)
+    for (cx, cy, hw), k in zip(win, frames, strict=True):
+        assert np.all(np.abs(pos[k] - [cx, cy]) <= hw)
+    x0, y0, hw0 = auto_window(pos[0])
+    assert np.all(np.abs(pos[0] - [x0, y0]) <= hw0)
+
+
+def test_animate_game_writes_a_gif_with_one_frame_per_second(tmp_path):
+    res = _short("C1", 6.0, record_every=20)
+    path = pl.animate_game(res, tmp_path / "a.gif", seconds_per_frame=1.0, size=(200, 200))
+    from PIL import Image
+
+    assert Image.open(path).n_frames == 7
+    frames = pl.animate_game(res, None, seconds_per_frame=2.0, size=(120, 100))
+    assert len(frames) == 4 and frames[0].shape == (100, 120, 3)
