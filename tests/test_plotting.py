@@ -88,7 +88,7 @@ def test_nearest_obstacle_figure_keeps_every_curve_in_its_whole_run_panel(c1):
     curves = [ln.get_ydata() for ln in whole.get_lines() if len(ln.get_ydata()) > 2]
     assert curves and whole.get_ylim()[1] >= max(np.nanmax(c) for c in curves)
     assert enlarged.get_ylim()[1] < whole.get_ylim()[1]
-    assert "contact r_obs. + r_body = 1.3 m" in _labels(fig)
+    assert "contact: obstacle radius + r_body = 1.3 m" in _labels(fig)
     plt.close(fig)
 
 
@@ -136,7 +136,8 @@ def test_many_pursuers_give_bands_not_one_line_per_pair():
     d = pl.distance_curves(res, "pursuer_pursuer")
     pos = res.state[0, :: max(1, len(res.t) // len(d["t"])), :20, :2][: len(d["t"])]
     pair_min = np.min(
-        np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1) + np.eye(20)[None] * 1e9, axis=(1, 2)
+        np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1) + np.eye(20)[None] * 1e9,
+        axis=(1, 2),
     )
     assert np.allclose(d["stats"]["min"], pair_min)
     plt.close(fig)
@@ -149,7 +150,9 @@ def test_two_evaders_are_distinguishable():
     sc = mesc.load_scenario("examples/two_evaders.toml")
     res = mesc.simulate(sc.replace(simulation=sc.simulation.replace(duration=5.0)))
     fig = pl.plot_trajectories(res)
-    ev = {ln.get_label(): ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("evader")}
+    ev = {
+        ln.get_label(): ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("evader")
+    }
     assert set(ev) == {"evader 0", "evader 1"}
     a, b = ev.values()
     assert a.get_color() != b.get_color() and a.get_linestyle() != b.get_linestyle()

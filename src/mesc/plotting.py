@@ -264,7 +264,7 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
         ax.add_patch(plt.Circle(c, batch.obs_radius[b, k], color="0.35", zorder=2))
         if with_ranges:
             ax.add_patch(plt.Circle(c, dik, fill=False, ls="--", lw=0.7, color="0.45"))
-            ax.add_patch(plt.Circle(c, robs, fill=False, ls=":", lw=0.9, color="tab:red"))
+            ax.add_patch(plt.Circle(c, robs, fill=False, ls=":", lw=0.9, color="tab:orange"))
         if np.any(batch.obs_vel[b, k]):
             end = c + batch.obs_vel[b, k] * t_end
             ax.plot([c[0], end[0]], [c[1], end[1]], color="0.5", lw=0.8)
@@ -280,7 +280,9 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
             Line2D([], [], ls="--", lw=0.7, color="0.45", label=f"safe distance δ_ik = {dik:g} m")
         )
         handles.append(
-            Line2D([], [], ls=":", lw=0.9, color="tab:red", label=f"detection r_obs = {robs:g} m")
+            Line2D(
+                [], [], ls=":", lw=0.9, color="tab:orange", label=f"detection r_obs = {robs:g} m"
+            )
         )
     if any(np.any(v) for v in batch.obs_vel[b]):
         handles.append(Line2D([], [], color="0.5", lw=0.8, label="obstacle path"))
@@ -736,7 +738,9 @@ def plot_distances(
         r_o = float(np.max(batch.obs_radius[b])) if batch.obs_pos.shape[1] else 0.0
         refs.append((dik, "--", "0.45", f"safe distance δ_ik = {dik:g} m"))
         refs.append((robs, ":", "tab:orange", f"detection r_obs = {robs:g} m"))
-        refs.append((r_o + body, ":", "tab:red", f"contact r_obs. + r_body = {r_o + body:g} m"))
+        refs.append(
+            (r_o + body, ":", "tab:red", f"contact: obstacle radius + r_body = {r_o + body:g} m")
+        )
         what = "from each pursuer to the nearest obstacle's centre"
     t = data["t"]
     long_run = t.size and t[-1] > 400.0
@@ -808,7 +812,9 @@ def plot_distances(
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
     pop = data.get("what")
     extra = f"; bands over {pop}" if pop else ""
-    extra = extra.replace("each of ", "the ").replace("pursuers' distance", "pursuers, each one's distance")
+    extra = extra.replace("each of ", "the ").replace(
+        "pursuers' distance", "pursuers, each one's distance"
+    )
     _caption(fig, f"Distance {what}, centre to centre (m){extra}; contact when below the red line.")
     return fig
 

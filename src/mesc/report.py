@@ -120,6 +120,67 @@ def run_experiments(
     return metrics, figs
 
 
+#: One sentence per figure of the report: what it shows and how to read it.
+FIGURE_NOTES = {
+    "fig05": "Fig. 5: the robot's centre (blue) over its moving waypoint (orange) through the rows "
+    "of Table III (numbered where each starts); the short spurs at the corners are the waypoint "
+    "jumping k_way T = 0.985 s times the new command ahead, not the robot leaving its path.",
+    "fig06": "Fig. 6: the robot's earth-frame v_x (blue) against the commanded v_x (orange); each "
+    "step settles in about 2 s onto 0.985 of the command (green, the cruise factor k1 k_way T of "
+    "the point-target autopilot, enlarged on the right), which is what the steady-state MSE measures.",
+    "fig07": "Fig. 7: the same for v_y: the plateaus sit 1.5 % below the command by construction "
+    "(k1 k_way T = 0.985), and the overshoots follow the steps of the other axis.",
+    "fig08": "Fig. 8: standard ESC, first 80 s: every pursuer pair attracts from t = 0, so the "
+    "pursuers first gather (pairs at 5 m within about 20 s, Fig. 10s) and then follow the evader "
+    "together; right: the three pursuers around the evader over the last 10 % of the 2,500 s run, "
+    "on the analytic radius (dash-dot) just inside δ_it (dashed).",
+    "fig09": "Fig. 9: modified ESC, first 80 s: pairs farther apart than d_range = 7.2 m ignore each "
+    "other, so each pursuer closes on the evader on its own and a pair locks at 5 m only once it is "
+    "within range; right: the settled triangle at the end of the run, on the analytic radius.",
+    "fig10": "Fig. 10: modified ESC, pursuer-pursuer distances (centre to centre): pairs 0-1 and 1-2 "
+    "lock at 5 m when they come within d_range (50-60 s, left), pair 0-2 only at about 380 s (right); "
+    "the enlarged end shows all three at the analytic equilibrium, 5.001 m.",
+    "fig11": "Fig. 11: modified ESC, pursuer-evader distances: they fall from 19-25 m and settle at "
+    "the analytic radius (dash-dot, 2.887 m) rather than the desired δ_it = 3 m (dashed), see the "
+    "enlarged end; the step at about 380 s is pair 0-2 coming within sensing range.",
+    "fig10s": "Fig. 10 with the standard ESC (not in the paper): pursuer-pursuer distances for "
+    "comparison with Fig. 10; all pairs attract from t = 0.",
+    "fig11s": "Fig. 11 with the standard ESC (not in the paper): pursuer-evader distances for "
+    "comparison with Fig. 11.",
+    "a_C": "Fig. {n}a: robot paths over the obstacles (discs of radius 1 m, dashed safe distance "
+    "δ_ik = 8 m, dotted detection range r_obs = 7.55 m, nearly the same circle); right: enlarged view "
+    "of the obstacles some pursuer came within r_obs of, where the obstacle term acts; loops are "
+    "marked where a pursuer's heading turns a full circle within 10 s.",
+    "b_C": "Fig. {n}b: distance of each pursuer to the evader (centre to centre), against the desired "
+    "δ_it, the analytic equilibrium and contact.",
+    "c_C": "Fig. {n}c: distance of each pursuer pair (centre to centre), against δ_ij, the analytic "
+    "equilibrium and contact (two body radii, 0.6 m).",
+    "d_C": "Fig. {n}d: each pursuer's distance to the nearest obstacle centre over the whole run "
+    "(left) and enlarged around the closest approaches (right, the paper's enlarged view), against "
+    "δ_ik, r_obs and contact (obstacle radius + body radius).",
+}
+
+
+def figure_note(name: str) -> str:
+    """The report's sentence for figure file ``name`` ("" if none)."""
+    key = name.split("_")[0]
+    if key in FIGURE_NOTES:
+        return FIGURE_NOTES[key]
+    if key[:5] in ("fig12", "fig13"):
+        return FIGURE_NOTES.get(f"{key[5:]}_C", "").format(n=key[3:5])
+    return ""
+
+
+def _figure_lines(names: list[str]) -> list[str]:
+    out = []
+    for f in names:
+        out += [f"![{f}]({f})", ""]
+        note = figure_note(f)
+        if note:
+            out += [f"*{note}*", ""]
+    return out
+
+
 def _fmt(x) -> str:
     if x is None:
         return "–"
@@ -188,7 +249,7 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
                 f"{_fmt(al['settling_time_y_s'])} s (y), MSE {_fmt(al['mse_x'])} (x) and {_fmt(al['mse_y'])} (y).",
                 "",
             ]
-        lines += [f"![{f}]({f})" for f in figs.get("A", [])] + [""]
+        lines += _figure_lines(figs.get("A", []))
     if "B" in metrics:
         b, pb = metrics["B"], paper["B"]["modified"]
         mod, std = b["modified"], b["standard"]
@@ -211,7 +272,7 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
                 f"{_fmt(g['min_pursuer_pursuer_m'])} @ {_fmt(g['min_pursuer_pursuer_t_s'])} | "
                 f"{_fmt(g['min_pursuer_evader_m'])} @ {_fmt(g['min_pursuer_evader_t_s'])} | {_fmt(g['duration_s'])} |"
             )
-        lines += [""] + [f"![{f}]({f})" for f in figs.get("B", [])] + [""]
+        lines += [""] + _figure_lines(figs.get("B", []))
     for name in ("C1", "C2"):
         if name not in metrics:
             continue
@@ -236,7 +297,7 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
             f"| duration (s) | not given | {_fmt(c['duration_s'])} | – |",
             "",
         ]  # fmt: skip
-        lines += [f"![{f}]({f})" for f in figs.get(name, [])] + [""]
+        lines += _figure_lines(figs.get(name, []))
     if "C1" in metrics and "C2" in metrics:
         lines += [
             "## Abstract and conclusion (closest distances over both scenarios)",

@@ -210,7 +210,7 @@ def render_frame(
     # obstacles and their ranges
     for k in range(len(obs)):
         for m, (r, _) in enumerate(ranges):
-            dashed(obs[k, 0], obs[k, 1], r, (110, 110, 110) if m == 0 else (226, 120, 120))
+            dashed(obs[k, 0], obs[k, 1], r, (110, 110, 110) if m == 0 else (245, 150, 50))
         circle(obs[k, 0], obs[k, 1], obs_r[k], fill=(105, 105, 105))
     rgb = [_rgb(c) for c in cols]
     # trails
@@ -267,7 +267,7 @@ def render_frame(
         if len(obs):
             entries.append(("obstacle", (105, 105, 105), f"obstacle (r = {obs_r[0]:g} m)"))
         for m, (_, text) in enumerate(ranges):
-            entries.append(("dash", (110, 110, 110) if m == 0 else (226, 120, 120), text))
+            entries.append(("dash", (110, 110, 110) if m == 0 else (245, 150, 50), text))
         if sensing_range is not None and math.isfinite(sensing_range) and n_pursuers:
             entries.append(("ring", rgb[0], f"sensing {sensing_range:g} m"))
         lh = 13 * s
