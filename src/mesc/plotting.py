@@ -263,8 +263,8 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
         c = batch.obs_pos[b, k]
         ax.add_patch(plt.Circle(c, batch.obs_radius[b, k], color="0.35", zorder=2))
         if with_ranges:
-            ax.add_patch(plt.Circle(c, dik, fill=False, ls="--", lw=0.7, color="0.45"))
-            ax.add_patch(plt.Circle(c, robs, fill=False, ls=":", lw=0.9, color="tab:orange"))
+            ax.add_patch(plt.Circle(c, dik, fill=False, ls="--", lw=0.7, color="0.6"))
+            ax.add_patch(plt.Circle(c, robs, fill=False, ls=":", lw=1.0, color="0.1"))
         if np.any(batch.obs_vel[b, k]):
             end = c + batch.obs_vel[b, k] * t_end
             ax.plot([c[0], end[0]], [c[1], end[1]], color="0.5", lw=0.8)
@@ -277,12 +277,10 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
     )
     if with_ranges:
         handles.append(
-            Line2D([], [], ls="--", lw=0.7, color="0.45", label=f"safe distance δ_ik = {dik:g} m")
+            Line2D([], [], ls="--", lw=0.7, color="0.6", label=f"safe distance δ_ik = {dik:g} m")
         )
         handles.append(
-            Line2D(
-                [], [], ls=":", lw=0.9, color="tab:orange", label=f"detection r_obs = {robs:g} m"
-            )
+            Line2D([], [], ls=":", lw=1.0, color="0.1", label=f"detection r_obs = {robs:g} m")
         )
     if any(np.any(v) for v in batch.obs_vel[b]):
         handles.append(Line2D([], [], color="0.5", lw=0.8, label="obstacle path"))
@@ -736,8 +734,8 @@ def plot_distances(
     else:
         dik, robs = float(p[P_DIK]), float(np.sqrt(p[P_ROBS]))
         r_o = float(np.max(batch.obs_radius[b])) if batch.obs_pos.shape[1] else 0.0
-        refs.append((dik, "--", "0.45", f"safe distance δ_ik = {dik:g} m"))
-        refs.append((robs, ":", "tab:orange", f"detection r_obs = {robs:g} m"))
+        refs.append((dik, "--", "0.6", f"safe distance δ_ik = {dik:g} m"))
+        refs.append((robs, ":", "0.1", f"detection r_obs = {robs:g} m"))
         refs.append(
             (r_o + body, ":", "tab:red", f"contact: obstacle radius + r_body = {r_o + body:g} m")
         )

@@ -319,8 +319,8 @@ function draw(){
   }
   for (const [ox, oy, orad] of obsAt(k)){
     if (opt("safety").checked){
-      if (P.delta_ik) circle(V, ox, oy, P.delta_ik, "#777", null, [5, 4]);
-      if (P.r_obs) circle(V, ox, oy, P.r_obs, "#f09030", null, [2, 3]);
+      if (P.delta_ik) circle(V, ox, oy, P.delta_ik, "#999", null, [6, 4]);
+      if (P.r_obs) circle(V, ox, oy, P.r_obs, "#333", null, [1, 3]);
     }
     circle(V, ox, oy, orad, null, "#666");
   }
@@ -369,7 +369,7 @@ const titles = {pursuer_pursuer: "pursuer-pursuer distance (m)", pursuer_evader:
   nearest_obstacle: "distance to the nearest obstacle (m)"};
 const refs = {pursuer_pursuer: [[P.delta_ij, "#000", "desired"], [2 * P.body, "#d00", "contact"]],
   pursuer_evader: [[P.delta_it, "#000", "desired"], [2 * P.body, "#d00", "contact"]],
-  nearest_obstacle: [[P.delta_ik, "#777", "safe"], [P.r_obs, "#f09030", "detect"], [1 + P.body, "#d00", "contact"]]};
+  nearest_obstacle: [[P.delta_ik, "#777", "safe"], [P.r_obs, "#333", "detect"], [1 + P.body, "#d00", "contact"]]};
 function makeChart(key, c){
   const el = document.createElement("canvas"); el.className = "chart"; el.width = 450; el.height = 150;
   el.id = "chart-" + key; document.getElementById("charts").appendChild(el);
@@ -418,7 +418,7 @@ let html = "";
 for (let r = 0; r < shown; r++) html += '<span><i class="sw" style="background:' + D.colors[r] + '"></i>' + D.names[r] + "</span>";
 if (R > shown) html += "<span>... " + R + " robots</span>";
 if (D.obstacles) html += '<br><span><i class="sw" style="background:#666"></i>obstacle</span>' +
-  '<span style="color:#777">- - safe distance ' + P.delta_ik + ' m</span><span style="color:#f09030">··· detection ' + P.r_obs + " m</span>";
+  '<span style="color:#999">- - safe distance ' + P.delta_ik + ' m</span><span style="color:#333">··· detection ' + P.r_obs + " m</span>";
 if (P.d_range && NP) html += "<br><span>thin circle: sensing range " + P.d_range + " m</span>";
 lg.innerHTML = html;
 // ---- hover

@@ -138,11 +138,11 @@ FIGURE_NOTES = {
     "other, so each pursuer closes on the evader on its own and a pair locks at 5 m only once it is "
     "within range; right: the settled triangle at the end of the run, on the analytic radius.",
     "fig10": "Fig. 10: modified ESC, pursuer-pursuer distances (centre to centre): pairs 0-1 and 1-2 "
-    "lock at 5 m when they come within d_range (50-60 s, left), pair 0-2 only at about 380 s (right); "
-    "the enlarged end shows all three at the analytic equilibrium, 5.001 m.",
+    "lock at δ_ij when they come within d_range (left), pair 0-2 only much later (right); the "
+    "enlarged end shows all three at the analytic equilibrium, {pp_an} m.",
     "fig11": "Fig. 11: modified ESC, pursuer-evader distances: they fall from 19-25 m and settle at "
-    "the analytic radius (dash-dot, 2.887 m) rather than the desired δ_it = 3 m (dashed), see the "
-    "enlarged end; the step at about 380 s is pair 0-2 coming within sensing range.",
+    "the analytic radius (dash-dot, {pe_an} m) rather than the desired δ_it = 3 m (dashed), see the "
+    "enlarged end; the step in the long run is pair 0-2 coming within sensing range.",
     "fig10s": "Fig. 10 with the standard ESC (not in the paper): pursuer-pursuer distances for "
     "comparison with Fig. 10; all pairs attract from t = 0.",
     "fig11s": "Fig. 11 with the standard ESC (not in the paper): pursuer-evader distances for "
@@ -161,21 +161,22 @@ FIGURE_NOTES = {
 }
 
 
-def figure_note(name: str) -> str:
-    """The report's sentence for figure file ``name`` ("" if none)."""
+def figure_note(name: str, values: dict | None = None) -> str:
+    """The report's sentence for figure file ``name`` ("" if none); ``values`` fill it in."""
     key = name.split("_")[0]
+    values = {"pp_an": "–", "pe_an": "–", **(values or {})}
     if key in FIGURE_NOTES:
-        return FIGURE_NOTES[key]
+        return FIGURE_NOTES[key].format(**values)
     if key[:5] in ("fig12", "fig13"):
-        return FIGURE_NOTES.get(f"{key[5:]}_C", "").format(n=key[3:5])
+        return FIGURE_NOTES.get(f"{key[5:]}_C", "").format(n=key[3:5], **values)
     return ""
 
 
-def _figure_lines(names: list[str]) -> list[str]:
+def _figure_lines(names: list[str], values: dict | None = None) -> list[str]:
     out = []
     for f in names:
         out += [f"![{f}]({f})", ""]
-        note = figure_note(f)
+        note = figure_note(f, values)
         if note:
             out += [f"*{note}*", ""]
     return out
@@ -272,7 +273,8 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
                 f"{_fmt(g['min_pursuer_pursuer_m'])} @ {_fmt(g['min_pursuer_pursuer_t_s'])} | "
                 f"{_fmt(g['min_pursuer_evader_m'])} @ {_fmt(g['min_pursuer_evader_t_s'])} | {_fmt(g['duration_s'])} |"
             )
-        lines += [""] + _figure_lines(figs.get("B", []))
+        an = {"pp_an": _fmt(mod.get("analytic_pursuer_pursuer_m")), "pe_an": _fmt(mod.get("analytic_pursuer_evader_m"))}  # fmt: skip
+        lines += [""] + _figure_lines(figs.get("B", []), an)
     for name in ("C1", "C2"):
         if name not in metrics:
             continue

@@ -172,7 +172,7 @@ def render_frame(
 
     img = Image.new("RGB", (w_px, h_px), (255, 255, 255))
     d = ImageDraw.Draw(img)
-    font = _font(10 * s)
+    texts = []  # (position at the drawing size, text, colour), drawn after the reduction
     # grid with coordinates
     x0, x1 = cx - w_px / 2 / scale, cx + w_px / 2 / scale
     y0, y1 = cy - h_px / 2 / scale, cy + h_px / 2 / scale
@@ -181,11 +181,11 @@ def render_frame(
     for gx in np.arange(math.ceil(x0 / step) * step, x1, step):
         u, _ = px(gx, 0)
         d.line([(u, 0), (u, h_px)], fill=grid, width=s)
-        d.text((u + 2 * s, h_px - 13 * s), f"{gx:g}", fill=label, font=font)
+        texts.append(((u + 2 * s, h_px - 13 * s), f"{gx:g}", label))
     for gy in np.arange(math.ceil(y0 / step) * step, y1, step):
         _, v = px(0, gy)
         d.line([(0, v), (w_px, v)], fill=grid, width=s)
-        d.text((2 * s, v + 1 * s), f"{gy:g}", fill=label, font=font)
+        texts.append(((2 * s, v + 1 * s), f"{gy:g}", label))
 
     def circle(x, y, r, **kw):
         u, v = px(x, y)
@@ -197,20 +197,25 @@ def render_frame(
     def visible(u, v, rr):
         return u + rr >= 0 and u - rr <= w_px and v + rr >= 0 and v - rr <= h_px
 
-    def dashed(x, y, r, colour, n=36):
+    def dashed(x, y, r, colour, n=36, duty=0.5):
         u, v = px(x, y)
         rr = r * scale
         if rr < 2 or not visible(u, v, rr):
             return
-        a = np.linspace(0.0, 2 * np.pi, 2 * n + 1)
-        pu, pv = (u + rr * np.cos(a)).tolist(), (v + rr * np.sin(a)).tolist()
-        for k in range(0, 2 * n, 2):
-            d.line([(pu[k], pv[k]), (pu[k + 1], pv[k + 1])], fill=colour, width=s)
+        a0 = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+        a1 = a0 + duty * 2 * np.pi / n
+        u0, v0 = (u + rr * np.cos(a0)).tolist(), (v + rr * np.sin(a0)).tolist()
+        u1, v1 = (u + rr * np.cos(a1)).tolist(), (v + rr * np.sin(a1)).tolist()
+        for k in range(n):
+            d.line([(u0[k], v0[k]), (u1[k], v1[k])], fill=colour, width=s)
 
     # obstacles and their ranges
     for k in range(len(obs)):
         for m, (r, _) in enumerate(ranges):
-            dashed(obs[k, 0], obs[k, 1], r, (110, 110, 110) if m == 0 else (245, 150, 50))
+            if m == 0:  # long dashes: the first range (delta_ik); dots: the others (r_obs)
+                dashed(obs[k, 0], obs[k, 1], r, (150, 150, 150), 36, 0.5)
+            else:
+                dashed(obs[k, 0], obs[k, 1], r, (50, 50, 50), 110, 0.35)
         circle(obs[k, 0], obs[k, 1], obs_r[k], fill=(105, 105, 105))
     rgb = [_rgb(c) for c in cols]
     # trails
@@ -247,14 +252,21 @@ def render_frame(
     bl = bar * scale
     bx, by = w_px - 12 * s - bl, h_px - 40 * s
     d.line([(bx, by), (bx + bl, by)], fill=(0, 0, 0), width=2 * s)
-    d.text((bx, by + 2 * s), f"{bar:g} m", fill=(0, 0, 0), font=font)
-    # clock, top right
+    texts.append(((bx, by + 2 * s), f"{bar:g} m", (0, 0, 0)))
+    if s > 1:
+        img = img.reduce(s)
+    # text last, at the final size (FreeType anti-aliases it): grid labels, scale, clock
+    d = ImageDraw.Draw(img)
+    font1 = _font(10)
+    for (u, v), txt, colour in texts:
+        d.text((u / s, v / s), txt, fill=colour, font=font1)
     if time is not None:
         txt = f"t = {time:7.1f} s"
-        big = _font(13 * s)
+        big = _font(13)
         tw = d.textlength(txt, font=big)
-        d.rectangle([w_px - tw - 12 * s, 4 * s, w_px - 4 * s, 22 * s], fill=(255, 255, 255))
-        d.text((w_px - tw - 8 * s, 5 * s), txt, fill=(0, 0, 0), font=big)
+        w1 = w_px // s
+        d.rectangle([w1 - tw - 12, 4, w1 - 4, 22], fill=(255, 255, 255))
+        d.text((w1 - tw - 8, 5), txt, fill=(0, 0, 0), font=big)
     if legend:
         entries = []
         if n_pursuers:
@@ -267,29 +279,42 @@ def render_frame(
         if len(obs):
             entries.append(("obstacle", (105, 105, 105), f"obstacle (r = {obs_r[0]:g} m)"))
         for m, (_, text) in enumerate(ranges):
-            entries.append(("dash", (110, 110, 110) if m == 0 else (245, 150, 50), text))
+            entries.append(
+                ("dash" if m == 0 else "dots", (150, 150, 150) if m == 0 else (50, 50, 50), text)
+            )
         if sensing_range is not None and math.isfinite(sensing_range) and n_pursuers:
             entries.append(("ring", rgb[0], f"sensing {sensing_range:g} m"))
-        lh = 13 * s
-        box_w = 10 * s + max(d.textlength(e[2], font=font) for e in entries) + 20 * s
-        d.rectangle(
-            [4 * s, 4 * s, 4 * s + box_w, 8 * s + lh * len(entries)],
-            fill=(255, 255, 255),
-            outline=(200, 200, 200),
-        )
-        for n, (kind, col, text) in enumerate(entries):
-            yy = 6 * s + n * lh + lh / 2
-            xx = 14 * s
-            if kind == "disc" or kind == "obstacle":
-                d.ellipse([xx - 4 * s, yy - 4 * s, xx + 4 * s, yy + 4 * s], fill=col)
-            elif kind == "diamond":
-                d.regular_polygon((xx, yy, 5 * s), 4, rotation=45, fill=col, outline=(0, 0, 0))
-            elif kind == "ring":
-                d.ellipse([xx - 5 * s, yy - 5 * s, xx + 5 * s, yy + 5 * s], outline=col, width=s)
-            else:
-                d.line([(xx - 6 * s, yy), (xx - 1 * s, yy)], fill=col, width=s)
-                d.line([(xx + 2 * s, yy), (xx + 7 * s, yy)], fill=col, width=s)
-            d.text((xx + 10 * s, yy - 6 * s), text, fill=(0, 0, 0), font=font)
-    if s > 1:
-        img = img.reduce(s)
+        if entries:
+            img.paste(_legend(tuple(entries)), (4, 4))
     return np.asarray(img)
+
+
+@lru_cache(maxsize=32)
+def _legend(entries: tuple):
+    """The legend box (an image, cached: the same legend is pasted on every frame)."""
+    from PIL import Image, ImageDraw
+
+    font = _font(10)
+    probe = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+    lh = 13
+    box_w = int(30 + max(probe.textlength(e[2], font=font) for e in entries))
+    img = Image.new("RGB", (box_w + 1, 5 + lh * len(entries)), (255, 255, 255))
+    d = ImageDraw.Draw(img)
+    d.rectangle([0, 0, box_w, 4 + lh * len(entries)], outline=(200, 200, 200))
+    for n, (kind, col, text) in enumerate(entries):
+        yy = 2 + n * lh + lh / 2
+        xx = 10
+        if kind in ("disc", "obstacle"):
+            d.ellipse([xx - 4, yy - 4, xx + 4, yy + 4], fill=col)
+        elif kind == "diamond":
+            d.regular_polygon((xx, yy, 5), 4, rotation=45, fill=col, outline=(0, 0, 0))
+        elif kind == "ring":
+            d.ellipse([xx - 5, yy - 5, xx + 5, yy + 5], outline=col, width=1)
+        elif kind == "dots":
+            for x0 in range(-6, 8, 3):
+                d.line([(xx + x0, yy), (xx + x0 + 1, yy)], fill=col, width=1)
+        else:
+            d.line([(xx - 6, yy), (xx - 1, yy)], fill=col, width=1)
+            d.line([(xx + 2, yy), (xx + 7, yy)], fill=col, width=1)
+        d.text((xx + 10, yy - 6), text, fill=(0, 0, 0), font=font)
+    return img
