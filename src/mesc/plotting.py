@@ -471,7 +471,8 @@ def plot_trajectories(
         _frame(az, box, pad=0.0)
         ax.indicate_inset_zoom(az, edgecolor="0.4")
         az.set_title(
-            f"enlarged: the {near.size} obstacle(s) within r_obs of a pursuer", fontsize=10
+            f"enlarged: around the {near.size} obstacle(s) a pursuer came within r_obs of",
+            fontsize=10,
         )
         az.grid(True, alpha=0.3)
         az.set_xlabel("x (m)")
