@@ -315,9 +315,10 @@ def _draw_paths(ax, result: Result, b: int, keep, plt, cols, lw_scale: float = 1
         for i in range(n_p):
             # wider lines for lower indices, drawn first: a path under another shows its edge
             lw = lw_scale * (1.0 + 0.9 * (n_p - 1 - i) / max(1, n_p - 1))
-            (h,) = ax.plot(
-                pos[:, i, 0], pos[:, i, 1], color=cols[i], lw=lw, label=batch.names[i], zorder=3
-            )
+            label = batch.names[i]
+            if n_r - n_p > 1 and result.group_final is not None:
+                label += f" (ends on {batch.names[n_p + int(result.group_final[b, i])]})"
+            (h,) = ax.plot(pos[:, i, 0], pos[:, i, 1], color=cols[i], lw=lw, label=label, zorder=3)
             handles.append(h)
             ax.plot(*pos[0, i], "o", color=cols[i], ms=5, mfc="white", zorder=4)
             ax.plot(*pos[-1, i], "s", color=cols[i], ms=5, zorder=5)
@@ -615,7 +616,7 @@ def distance_curves(result: Result, which: str, b: int = 0, max_points: int = MA
             chased = "its nearest evader"
         if n_p <= HANDFUL:
             out["curves"] = vals
-            out["labels"] = [f"{names[i]} - {chased.split()[-1]} chased" for i in range(n_p)]
+            out["labels"] = [f"{names[i]} - the evader it chases" for i in range(n_p)]
             return out
         out["what"] = f"each of {n_p} pursuers' distance to {chased}"
     elif which == "nearest_obstacle":
@@ -950,6 +951,7 @@ def animation_frames(
             colors=cols,
             time=t,
             supersample=supersample,
+            evader_label="robot" if _is_autopilot(result, b) else "evader",
         )
         yield t, img
 

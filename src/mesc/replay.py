@@ -56,6 +56,7 @@ def _params(ds) -> dict:
         delta_it=float(esc.delta_it),
         delta_ij=float(esc.delta_ij),
         name=sc.name,
+        autopilot=sc.kind == "autopilot",
     )
     return out
 
@@ -139,6 +140,8 @@ def replay_data(ds, max_frames: int = MAX_FRAMES) -> dict:
         obs = np.stack([ds["obstacle_x"].values[index], ds["obstacle_y"].values[index]], -1)
         obs_r = ds["obstacle_radius"].values
     par = _params(ds)
+    if par.get("autopilot") and n_r == 1:  # experiment A: the robot is no evader
+        names, roles = ["robot"], ["robot"]
     n_e = n_r - n_p
     group = target[-1] if (target is not None and n_e > 1) else None
     colors = robot_colors(n_p, n_e, group)

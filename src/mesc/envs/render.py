@@ -20,7 +20,7 @@ PURSUER_COLORS = (
     "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
     "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf",
 )  # fmt: skip
-EVADER_COLORS = ("#000000", "#c2185b", "#1a237e", "#33691e", "#e65100", "#4a148c")
+EVADER_COLORS = ("#000000", "#00897b", "#c2185b", "#5d4037", "#1a237e", "#827717")
 #: Above this many pursuers, pursuers share one colour (or their evader's) in figures.
 MANY = 10
 
@@ -33,19 +33,20 @@ def _rgb(hex_colour: str) -> tuple[int, int, int]:
 def robot_colors(n_pursuers: int, n_evaders: int, group=None) -> list[str]:
     """Colour of every robot (hex): pursuers by index, evaders from their own palette.
 
-    With several evaders and a ``group`` (evader chased by each pursuer), pursuers take the
-    colour of the evader they chase; with more than :data:`MANY` pursuers and one evader,
-    pursuers are all tab:blue.
+    Above :data:`MANY` pursuers, pursuers share a colour: with several evaders and a
+    ``group`` (evader chased by each pursuer) the colour of their group, else tab:blue.
     """
+    many = n_pursuers > MANY
+    grouped = many and n_evaders > 1 and group is not None
     cols = []
     for i in range(n_pursuers):
-        if n_evaders > 1 and group is not None:
+        if grouped:
             cols.append(PURSUER_COLORS[int(group[i]) % len(PURSUER_COLORS)])
-        elif n_pursuers > MANY:
+        elif many:
             cols.append(PURSUER_COLORS[0])
         else:
             cols.append(PURSUER_COLORS[i % len(PURSUER_COLORS)])
-    if n_evaders > 1 and group is not None:  # evader e and its group share a hue
+    if grouped:  # evader e and its group share a hue
         cols += [PURSUER_COLORS[e % len(PURSUER_COLORS)] for e in range(n_evaders)]
     else:
         cols += [EVADER_COLORS[e % len(EVADER_COLORS)] for e in range(n_evaders)]
@@ -104,6 +105,7 @@ def render_frame(
     time: float | None = None,
     legend: bool = True,
     supersample: int = 2,
+    evader_label: str = "evader",
 ) -> np.ndarray:
     """Draw one game state as an RGB image.
 
@@ -139,6 +141,8 @@ def render_frame(
         Draw the legend box.
     supersample : int
         Draw at this multiple of ``size`` and reduce (anti-aliasing; 1 is fastest).
+    evader_label : str
+        Legend name of the evaders (``"robot"`` for an autopilot test).
 
     Returns
     -------
@@ -271,11 +275,15 @@ def render_frame(
         entries = []
         if n_pursuers:
             label_p = f"pursuers 0-{n_pursuers - 1}" if n_pursuers > 1 else "pursuer 0"
-            entries.append(("disc", rgb[0], label_p))
+            shades = tuple(dict.fromkeys(rgb[:n_pursuers]))[:3]
+            if len(shades) > 1:  # coloured by index: the swatch shows the first colours
+                entries.append(("multi", shades, label_p + " (colour by index)"))
+            else:
+                entries.append(("disc", rgb[0], label_p))
         for e in range(min(n_e, 3)):
-            entries.append(("diamond", rgb[n_pursuers + e], f"evader {e}"))
+            entries.append(("diamond", rgb[n_pursuers + e], f"{evader_label} {e}"))
         if n_e > 3:
-            entries.append(("diamond", rgb[n_pursuers + 3], f"... {n_e} evaders"))
+            entries.append(("diamond", rgb[n_pursuers + 3], f"... {n_e} {evader_label}s"))
         if len(obs):
             entries.append(("obstacle", (105, 105, 105), f"obstacle (r = {obs_r[0]:g} m)"))
         for m, (_, text) in enumerate(ranges):
@@ -283,7 +291,7 @@ def render_frame(
                 ("dash" if m == 0 else "dots", (150, 150, 150) if m == 0 else (50, 50, 50), text)
             )
         if sensing_range is not None and math.isfinite(sensing_range) and n_pursuers:
-            entries.append(("ring", rgb[0], f"sensing {sensing_range:g} m"))
+            entries.append(("ring", (120, 120, 120), f"sensing {sensing_range:g} m"))
         if entries:
             img.paste(_legend(tuple(entries)), (4, 4))
     return np.asarray(img)
@@ -306,6 +314,10 @@ def _legend(entries: tuple):
         xx = 10
         if kind in ("disc", "obstacle"):
             d.ellipse([xx - 4, yy - 4, xx + 4, yy + 4], fill=col)
+        elif kind == "multi":
+            for m, c in enumerate(col):
+                cx_ = xx - 5 + 5 * m
+                d.ellipse([cx_ - 2.5, yy - 2.5, cx_ + 2.5, yy + 2.5], fill=c)
         elif kind == "diamond":
             d.regular_polygon((xx, yy, 5), 4, rotation=45, fill=col, outline=(0, 0, 0))
         elif kind == "ring":
