@@ -346,21 +346,26 @@ def _draw_paths(ax, result: Result, b: int, keep, plt, cols, lw_scale: float = 1
     return handles
 
 
-def _interacting_obstacles(result: Result, b: int, keep) -> np.ndarray:
-    """Indices of obstacles some pursuer came within ``r_obs`` of (the obstacle term acted)."""
+def _interacting_obstacles(result: Result, b: int, keep) -> tuple[np.ndarray, np.ndarray]:
+    """Obstacles some pursuer came within ``r_obs`` of (the obstacle term acted).
+
+    Returns their indices and their centres at the closest approach, (n, 2) (m).
+    """
     batch = result.batch
     n_p, n_o = batch.n_pursuers, batch.obs_pos.shape[1]
     if not n_o or not n_p:
-        return np.zeros(0, dtype=int)
+        return np.zeros(0, dtype=int), np.zeros((0, 2))
     t = result.t[keep]
     pos = result.state[b, keep, :n_p, :2]
     robs = float(np.sqrt(batch.params[b, P_ROBS]))
-    near = np.zeros(n_o, dtype=bool)
+    idx, where = [], []
     for k in range(n_o):
         c = batch.obs_pos[b, k][None] + t[:, None] * batch.obs_vel[b, k][None]
         d = np.linalg.norm(pos - c[:, None, :], axis=-1)
-        near[k] = bool(np.nanmin(d) < robs) if d.size else False
-    return np.flatnonzero(near)
+        if d.size and np.isfinite(d).any() and np.nanmin(d) < robs:
+            idx.append(k)
+            where.append(c[np.nanargmin(np.nanmin(d, axis=1))])
+    return np.array(idx, dtype=int), np.array(where).reshape(-1, 2)
 
 
 def find_loops(result: Result, b: int = 0, window_s: float = 10.0) -> list[tuple]:
@@ -426,7 +431,7 @@ def plot_trajectories(
     keep = mask[_keep(len(mask))]
     cols = _colors(result, b)
     pos = result.state[b, keep, :, :2]
-    near = _interacting_obstacles(result, b, keep)
+    near, near_at = _interacting_obstacles(result, b, keep)
     if detail == "auto":
         detail = "obstacles" if near.size else ("formation" if n_r - n_p == 1 and n_p else None)
     if detail == "obstacles" and not near.size:
@@ -466,9 +471,15 @@ def plot_trajectories(
     if detail == "obstacles":
         _obstacle_handles(az, result, b, t_end, plt)
         _draw_paths(az, result, b, keep, plt, cols)
-        c = batch.obs_pos[b, near]
+        c = np.concatenate([batch.obs_pos[b, near], near_at])
+        moved = np.linalg.norm(near_at - batch.obs_pos[b, near], axis=1) > 1e-6
+        for k, xy in zip(near[moved], near_at[moved], strict=True):
+            az.add_patch(plt.Circle(xy, batch.obs_radius[b, k], color="0.35", alpha=0.35, ls="--"))
+            az.annotate(
+                "closest approach", xy, xytext=(6, -10), textcoords="offset points", fontsize=7
+            )
         dik = float(batch.params[b, P_DIK])
-        box = np.concatenate([c - dik - 2, c + dik + 2])
+        box = np.concatenate([near_at - dik - 2, near_at + dik + 2]) if near_at.size else c
         _frame(az, box, pad=0.0)
         ax.indicate_inset_zoom(az, edgecolor="0.4")
         az.set_title(
