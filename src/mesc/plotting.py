@@ -890,16 +890,19 @@ def animation_frames(
     result: Result,
     b: int = 0,
     *,
-    seconds_per_frame: float = 1.0,
+    seconds_per_frame: float | None = None,
     trail_s: float = 20.0,
     view: str = "team",
+    max_frames: int = 600,
     size: tuple[int, int] = (480, 480),
     min_half_width: float = 10.0,
     supersample: int = 2,
 ):
     """Frames of game ``b``: a generator of ``(t, rgb)`` with ``rgb`` (H, W, 3) uint8.
 
-    ``view="team"`` (alias ``"follow"``) moves a square window that contains every robot at
+    ``seconds_per_frame`` (simulated s between frames) defaults to 1 s, or more where the
+    game would give over ``max_frames`` frames (B's 2,500 s: one frame every 4.2 s), which
+    bounds the time and the memory of the GIF writer.  ``view="team"`` (alias ``"follow"``) moves a square window that contains every robot at
     every frame (smoothed zoom); ``"fixed"`` shows the whole game.  Each frame has the
     obstacles with ``delta_ik`` and ``r_obs``, the pursuers' sensing circles (``d_range``,
     modified ESC), trails, a legend, a clock and a scale bar (:func:`mesc.envs.render.render_frame`).
@@ -911,6 +914,8 @@ def animation_frames(
         raise ParameterError(f"`view` must be 'team', 'follow' or 'fixed', got {view!r}")
     if result.t.size < 2:
         raise ParameterError("the result has no recorded trajectory to animate (record_every = 0)")
+    if seconds_per_frame is None:
+        seconds_per_frame = max(1.0, float(result.t[-1] - result.t[0]) / max(1, max_frames - 1))
     if not (seconds_per_frame > 0):
         raise ParameterError(f"`seconds_per_frame` must be positive, got {seconds_per_frame!r}")
     batch = result.batch
