@@ -505,11 +505,17 @@ def plot_trajectories(
             hz.append(
                 Line2D([], [], ls="-.", color="tab:purple", label=f"analytic r = {radius:.3f} m")
             )
-        for i in range(min(n_p, 200)):
-            az.plot(rel[:, i, 0], rel[:, i, 1], color=cols[i], lw=0.8)
-            az.plot(*rel[-1, i], "s", color=cols[i], ms=5)
+        if n_p <= HANDFUL:
+            for i in range(n_p):
+                az.plot(rel[:, i, 0], rel[:, i, 1], color=cols[i], lw=0.8)
+                az.plot(*rel[-1, i], "s", color=cols[i], ms=5)
+        else:
+            from matplotlib.collections import LineCollection
+
+            trails = [rel[:, i] for i in range(n_p)]
+            az.add_collection(LineCollection(trails, colors=cols[:n_p], lw=0.5, alpha=0.5))
+            az.scatter(rel[-1, :, 0], rel[-1, :, 1], s=8, marker="s", c=cols[:n_p])
         if 2 < n_p <= HANDFUL:
-            ring = np.concatenate([rel[-1, :n_p], rel[-1, :1]])
             order = np.argsort(np.arctan2(rel[-1, :, 1], rel[-1, :, 0]))
             ring = rel[-1, np.r_[order, order[:1]]]
             az.plot(ring[:, 0], ring[:, 1], color="0.6", lw=0.6)
@@ -776,7 +782,8 @@ def plot_distances(
             handles = hs + rh
         ax.set_xlabel("time (s)")
         ax.grid(True, alpha=0.3)
-        ax.set_xlim(t[0], t[-1]) if t.size > 1 else None
+        if t.size > 1:
+            ax.set_xlim(t[0], t[-1])
     axes[0].set_ylabel("distance, centre to centre (m)")
     finite = np.concatenate(
         [data["curves"].ravel() if "curves" in data else data["stats"]["max"], [r[0] for r in refs]]
