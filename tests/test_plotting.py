@@ -215,3 +215,12 @@ def test_animate_game_writes_a_gif_with_one_frame_per_second(tmp_path):
     assert Image.open(path).n_frames == 7
     frames = pl.animate_game(res, None, seconds_per_frame=2.0, size=(120, 100))
     assert len(frames) == 4 and frames[0].shape == (100, 120, 3)
+
+
+def test_animate_game_writes_mp4_where_ffmpeg_is_installed(tmp_path):
+    if pl.ffmpeg_path() is None:
+        pytest.skip("no ffmpeg on the PATH: MP4 is optional, GIF is the default")
+    res = _short("C1", 4.0, record_every=20)
+    path = pl.animate_game(res, tmp_path / "a.mp4", seconds_per_frame=0.5, size=(201, 160))
+    head = path.read_bytes()[:12]
+    assert path.stat().st_size > 1000 and head[4:8] == b"ftyp"

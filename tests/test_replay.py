@@ -130,3 +130,12 @@ def test_browser_plays_the_game_as_recorded(run_dir):
 def test_write_replay_needs_a_trajectory(tmp_path):
     with pytest.raises(mesc.MescError, match="trajectory"):
         write_replay(tmp_path)
+
+
+def test_the_robot_of_experiment_a_is_no_evader():
+    from mesc.trajectory import to_dataset
+
+    sc = mesc.shipped("A")
+    res = mesc.simulate(sc.replace(simulation=sc.simulation.replace(duration=5.0)))
+    data = replay_data(to_dataset(res, 0, res.batch.scenarios[0]))
+    assert data["names"] == ["robot"] and data["n_p"] == 0
