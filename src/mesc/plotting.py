@@ -1016,7 +1016,7 @@ def animate_game(
         h, w = first.shape[:2]
         cmd = [
             exe, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
-            "-s", f"{w}x{h}", "-r", str(fps), "-i", "-", "-vcodec", "libx264",
+            "-s", f"{w}x{h}", "-r", str(fps), "-i", "-", "-vcodec", "libx264", "-preset", "veryfast",
             "-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(path),
         ]  # fmt: skip
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE)
