@@ -27,7 +27,7 @@ import numpy as np
 #: Default cap on frames embedded in a page.
 MAX_FRAMES = 4000
 #: Cap on numbers embedded per coordinate (frames x robots), which bounds the file size.
-MAX_VALUES = 2_000_000
+MAX_VALUES = 500_000
 
 
 def _params(ds) -> dict:
@@ -416,10 +416,12 @@ function makeChart(key, c){
 for (const key of ["pursuer_pursuer", "pursuer_evader", "nearest_obstacle"]) if (D.curves[key]) makeChart(key, D.curves[key]);
 // ---- legend
 const lg = document.getElementById("legend");
-const shown = Math.min(R, 12);
+const sw = (c, t) => '<span><i class="sw" style="background:' + c + '"></i>' + t + "</span>";
 let html = "";
-for (let r = 0; r < shown; r++) html += '<span><i class="sw" style="background:' + D.colors[r] + '"></i>' + D.names[r] + "</span>";
-if (R > shown) html += "<span>... " + R + " robots</span>";
+if (NP > 6) html += sw(D.colors[0], "pursuers 0-" + (NP - 1));
+else for (let r = 0; r < NP; r++) html += sw(D.colors[r], D.names[r]);
+for (let r = NP; r < Math.min(R, NP + 6); r++) html += sw(D.colors[r], D.names[r] + " (diamond)");
+if (R > NP + 6) html += "<span>... " + (R - NP) + " evaders</span>";
 if (D.obstacles) html += '<br><span><i class="sw" style="background:#666"></i>obstacle</span>' +
   '<span style="color:#999">- - safe distance ' + P.delta_ik + ' m</span><span style="color:#333">··· detection ' + P.r_obs + " m</span>";
 if (P.d_range && NP) html += "<br><span>thin circle: sensing range " + P.d_range + " m</span>";

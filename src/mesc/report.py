@@ -129,7 +129,7 @@ FIGURE_NOTES = {
     "step settles in about 2 s onto 0.985 of the command (green, the cruise factor k1 k_way T of "
     "the point-target autopilot, enlarged on the right), which is what the steady-state MSE measures.",
     "fig07": "Fig. 7: the same for v_y: the plateaus sit 1.5 % below the command by construction "
-    "(k1 k_way T = 0.985), and the overshoots follow the steps of the other axis.",
+    "(k1 k_way T = 0.985); the brief overshoots come where the path turns a corner.",
     "fig08": "Fig. 8: standard ESC, first 80 s: every pursuer pair attracts from t = 0, so the "
     "pursuers first gather (pairs at 5 m within about 20 s, Fig. 10s) and then follow the evader "
     "together; right: the three pursuers around the evader over the last 10 % of the 2,500 s run, "
