@@ -75,6 +75,8 @@ def test_distance_figures_draw_desired_analytic_and_contact_lines(c1):
     assert "desired δ_it = 3 m" in labels
     assert any(lab.startswith("analytic equilibrium") for lab in labels)
     assert "contact 2 r_body = 0.6 m" in labels
+    m, mt = c1.minima[0, 1], c1.minima_t[0, 1]
+    assert f"closest: {m:.3f} m at {mt:.2f} s" in labels  # the engine's minimum, marked
     ax = fig.axes[0]
     top = max(np.nanmax(line.get_ydata()) for line in ax.get_lines())
     assert ax.get_ylim()[1] >= top

@@ -826,6 +826,23 @@ def plot_distances(
             ins.grid(True, alpha=0.3)
             ins.set_title("settled (last 30 %)", fontsize=7)
             axes[1].indicate_inset_zoom(ins, edgecolor="0.5")
+    col = {"pursuer_pursuer": 0, "pursuer_evader": 1, "nearest_obstacle": 2}[which]
+    m, mt = float(result.minima[b, col]), float(result.minima_t[b, col])
+    if math.isfinite(m) and math.isfinite(mt):  # the engine's minimum, over every sample T
+        target = axes[1] if (two and which == "nearest_obstacle") else axes[0]
+        if two and which != "nearest_obstacle" and mt > transient:
+            target = axes[1]
+        (h,) = target.plot(
+            [mt],
+            [m],
+            "x",
+            color="k",
+            ms=8,
+            mew=1.5,
+            zorder=6,
+            label=f"closest: {m:.3f} m at {mt:.2f} s",
+        )
+        handles.append(h)
     fig.suptitle(title or which.replace("_", "-") + " distance")
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
     pop = data.get("what")
