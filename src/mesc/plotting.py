@@ -633,7 +633,7 @@ def distance_curves(result: Result, which: str, b: int = 0, max_points: int = MA
             chased = "its nearest evader"
         if n_p <= HANDFUL:
             out["curves"] = vals
-            out["labels"] = [f"{names[i]} - the evader it chases" for i in range(n_p)]
+            out["labels"] = [f"{names[i]} to {chased}" for i in range(n_p)]
             return out
         out["what"] = f"each of {n_p} pursuers' distance to {chased}"
     elif which == "nearest_obstacle":
