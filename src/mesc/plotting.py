@@ -472,6 +472,10 @@ def plot_trajectories(
         _obstacle_handles(az, result, b, t_end, plt)
         _draw_paths(az, result, b, keep, plt, cols)
         c = np.concatenate([batch.obs_pos[b, near], near_at])
+        for k in range(batch.obs_pos.shape[1]):  # index labels (the order of the scenario file)
+            xy = batch.obs_pos[b, k]
+            r_k = float(batch.obs_radius[b, k])
+            az.annotate(f"#{k}", xy + r_k * 0.75, fontsize=7, color="0.3", annotation_clip=True)
         moved = np.linalg.norm(near_at - batch.obs_pos[b, near], axis=1) > 1e-6
         for k, xy in zip(near[moved], near_at[moved], strict=True):
             az.add_patch(plt.Circle(xy, batch.obs_radius[b, k], color="0.35", alpha=0.35, ls="--"))

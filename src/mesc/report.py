@@ -149,7 +149,8 @@ FIGURE_NOTES = {
     "comparison with Fig. 11.",
     "a_C": "Fig. {n}a: robot paths over the obstacles (discs of radius 1 m, dashed safe distance "
     "δ_ik = 8 m, dotted detection range r_obs = 7.55 m, nearly the same circle); right: enlarged view "
-    "of the obstacles some pursuer came within r_obs of, where the obstacle term acts; loops are "
+    "of the obstacles some pursuer came within r_obs of, where the obstacle term acts (#k: the "
+    "obstacle's index in the scenario file); loops are "
     "marked where a pursuer's heading turns a full circle within 10 s.",
     "b_C": "Fig. {n}b: distance of each pursuer to the evader (centre to centre), against the desired "
     "δ_it, the analytic equilibrium and contact.",
