@@ -1,37 +1,188 @@
-"""Atomic output folders: write into a temporary sibling, rename into place at the end."""
+"""Output folders that never lose a user's files, and the provenance written into them.
+
+A folder is written into a temporary sibling (``.NAME.tmp-PID-XXXX``) and renamed into place
+at the end.  An existing folder is replaced only if mesc wrote it (it holds the marker file
+:data:`MARKER`) or the caller forces it; the current folder, its parents, the home folder
+and a folder holding the scenario being run are never replaced.  On any failure
+(``KeyboardInterrupt`` and the CLI's SIGTERM included) the temporary folder is removed.
+"""
 
 from __future__ import annotations
 
+import contextvars
+import datetime
+import os
+import platform
+import secrets
+import shlex
 import shutil
-import tempfile
-from collections.abc import Iterator
+import sys
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from .errors import ParameterError
+from .errors import OutputError
+
+#: Name of the file that marks a folder as written by mesc (safe to replace).
+MARKER = ".mesc-output"
+
+_FORCE: contextvars.ContextVar[bool] = contextvars.ContextVar("mesc_force_replace", default=False)
 
 
 @contextmanager
-def atomic_folder(out: str | Path) -> Iterator[Path]:
+def force_replace(enabled: bool = True) -> Iterator[None]:
+    """Within the block, :func:`atomic_folder` may replace a folder mesc did not write."""
+    token = _FORCE.set(enabled)
+    try:
+        yield
+    finally:
+        _FORCE.reset(token)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def remove_stale(parent: Path, name: str) -> None:
+    """Remove ``.NAME.tmp-PID-*`` / ``.NAME.old-PID-*`` siblings left by a killed process."""
+    try:
+        entries = list(parent.glob(f".{name}.tmp-*")) + list(parent.glob(f".{name}.old-*"))
+    except OSError:
+        return
+    for p in entries:
+        pid = p.name.rsplit(".", 1)[-1].split("-")[1:2]
+        if pid and pid[0].isdigit() and not _pid_alive(int(pid[0])):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | Path] = ()) -> Path:
+    """Check that ``out`` may be written (and replaced); return it as a :class:`Path`.
+
+    Raises :class:`~mesc.errors.OutputError` (naming the path and the reason) if ``out`` is
+    empty, the current folder or one of its parents, the home folder, a file, a folder
+    holding one of ``protect`` (the scenario being run), or an existing folder that mesc
+    did not write (no :data:`MARKER` file) unless ``force``.
+    """
+    text = str(out)
+    if not text.strip():
+        raise OutputError("`--out` must name a folder, got an empty string")
+    path = Path(out)
+    try:
+        full = path.resolve()
+        cwd = Path.cwd().resolve()
+    except (OSError, RuntimeError) as exc:
+        raise OutputError(f"`--out` {text!r}: cannot resolve the path ({exc})") from None
+    if full == cwd or full in cwd.parents:
+        raise OutputError(
+            f"`--out` {text!r} is the current folder or one of its parents; choose a new folder"
+        )
+    if full == Path.home().resolve() or full.parent == full:
+        raise OutputError(f"`--out` {text!r} is the home or root folder; choose a new folder")
+    for p in protect:
+        try:
+            pf = Path(p).resolve()
+        except (OSError, RuntimeError):
+            continue
+        if full == pf or full in pf.parents:
+            raise OutputError(
+                f"`--out` {text!r} holds the scenario file {str(p)!r}; choose another folder"
+            )
+    if path.is_symlink():
+        raise OutputError(f"`--out` {text!r} is a symbolic link; name the folder itself")
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"`--out` must be a folder, got the file {text!r}")
+    if path.is_dir() and not (force or _FORCE.get()):
+        try:
+            names = [q.name for q in path.iterdir()]
+        except OSError as exc:
+            raise OutputError(
+                f"`--out` {text!r}: cannot read the folder ({exc.strerror})"
+            ) from None
+        if names and MARKER not in names:
+            raise OutputError(
+                f"`--out` {text!r} exists and was not written by mesc (no {MARKER} file); "
+                "choose a new folder, or pass --force to replace it"
+            )
+    return path
+
+
+def _mkdir_tmp(out: Path) -> Path:
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+        os.mkdir(tmp)  # mode 0o777 & ~umask (mkdtemp would give 0700)
+    except OSError as exc:
+        where = out.parent if exc.filename in (None, str(tmp)) else exc.filename
+        raise OutputError(
+            f"`--out` {str(out)!r}: cannot create a folder in {str(where)!r} ({exc.strerror})"
+        ) from None
+    return tmp
+
+
+@contextmanager
+def atomic_folder(
+    out: str | Path, *, force: bool = False, protect: Iterable[str | Path] = ()
+) -> Iterator[Path]:
     """Yield a temporary folder that replaces ``out`` as a whole if the block succeeds.
 
-    On any exception (``KeyboardInterrupt`` included) the temporary folder is removed and
-    ``out`` is left as it was.
+    ``out`` is checked first (:func:`check_out`, with ``force`` and ``protect``), and again
+    before the rename.  The finished folder holds the marker file :data:`MARKER`.  On any
+    exception (``KeyboardInterrupt`` included) the temporary folder is removed and ``out``
+    is left as it was.
     """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"`--out` must be a folder, got the file {str(out)!r}")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    protect = tuple(protect)
+    out = check_out(out, force=force, protect=protect)
+    remove_stale(out.parent, out.name)
+    tmp = _mkdir_tmp(out)
+    old = None
     try:
+        (tmp / MARKER).write_text(
+            "This folder was written by mesc; mesc may replace it as a whole.\n"
+        )
         yield tmp
-        old = None
-        if out.exists():
-            old = out.with_name(f".{out.name}.old-{tmp.name.rsplit('-', 1)[-1]}")
-            out.rename(old)
-        tmp.rename(out)
+        check_out(out, force=force, protect=protect)
+        try:
+            if out.exists():
+                old = out.with_name(f".{out.name}.old-{tmp.name.split('.tmp-', 1)[1]}")
+                out.rename(old)
+            tmp.rename(out)
+        except OSError as exc:
+            if old is not None and not out.exists():
+                old.rename(out)
+                old = None
+            raise OutputError(
+                f"`--out` {str(out)!r}: cannot rename into place ({exc.strerror})"
+            ) from None
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def provenance(argv: Iterable[str] | None = None) -> dict[str, str]:
+    """Who wrote a file: mesc, Python, numpy and numba versions, command line, date, platform."""
+    import numba
+    import numpy
+
+    from . import __version__
+
+    args = list(sys.argv if argv is None else argv)
+    if args and args[0].endswith(("__main__.py", "cli.py")):
+        args[0] = "mesc"
+    return {
+        "mesc_version": __version__,
+        "command": shlex.join(args) if args else "",
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "python_version": platform.python_version(),
+        "numpy_version": numpy.__version__,
+        "numba_version": numba.__version__,
+        "platform": platform.platform(),
+    }

@@ -49,3 +49,14 @@ def one_of(name: str, value: Any, choices: tuple[str, ...]) -> str:
             f"`{name}` must be one of {', '.join(map(repr, choices))}, got {value!r}"
         )
     return value
+
+
+def at_most(name: str, value: float, limit: float, unit: str = "") -> float:
+    """Return ``value`` unless it exceeds ``limit`` (a physical bound; ``inf`` passes if the
+    field allows it): finite but absurd values would overflow the integration step."""
+    if math.isfinite(value) and abs(value) > limit:
+        raise ParameterError(
+            f"`{name}` must be at most {limit:g}{' ' + unit if unit else ''} "
+            f"(larger values are physically absurd and overflow the step), got {value!r}"
+        )
+    return value

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
-from .errors import MescError
+from .errors import MescError, Terminated
 
 
 class _Parser(argparse.ArgumentParser):
@@ -17,14 +21,42 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _build() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="show the traceback of an error instead of one line",
+    )
     parser = _Parser(
-        prog="mesc", description="Multi-robot pursuit-evasion games with modified ESC."
+        prog="mesc",
+        description="Multi-robot pursuit-evasion games with modified ESC.",
+        parents=[common],
     )
     from . import __version__
 
     parser.add_argument("--version", action="version", version=f"mesc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    rep = sub.add_parser("reproduce", help="reproduce the paper's experiments and write a report")
+
+    def command(name: str, help: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help, parents=[common])
+
+    def settings(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override any scenario field, e.g. controller.k_at=0.0005, "
+            "simulation.duration=20, pursuers[1].position=[2, 3] (repeatable; the value is "
+            "read as TOML, else as text)",
+        )
+
+    out_help = (
+        "output folder; an existing one is replaced as a whole at the end only if mesc wrote "
+        "it (or with --force)"
+    )
+    rep = command("reproduce", "reproduce the paper's experiments and write a report")
     rep.add_argument(
         "--experiment",
         default="all",
@@ -37,28 +69,32 @@ def _build() -> argparse.ArgumentParser:
         choices=["full", "reduced"],
         help="robot plant model (default: full)",
     )
-    rep.add_argument("--out", required=True, help="output folder (replaced as a whole at the end)")
+    rep.add_argument("--out", required=True, help=out_help)
+    rep.add_argument(
+        "--force", action="store_true", help="replace --out even if mesc did not write it"
+    )
     rep.add_argument("--quiet", action="store_true", help="no progress messages")
-    run = sub.add_parser("run", help="run one scenario file and write metrics, trajectory, figures")
+    run = command("run", "run one scenario file and write metrics, trajectory, figures")
     run.add_argument(
         "scenario", help="scenario TOML file (or a shipped name: A, B_modified, C1, ...)"
     )
-    run.add_argument("--out", required=True, help="output folder (replaced as a whole at the end)")
+    run.add_argument("--out", required=True, help=out_help)
+    run.add_argument(
+        "--force", action="store_true", help="replace --out even if mesc did not write it"
+    )
     run.add_argument(
         "--seed", type=_seed, default=None, help="seed of the random draws (default: the file's)"
     )
     run.add_argument("--animate", action="store_true", help="also write animation.gif")
     run.add_argument("--quiet", action="store_true", help="no progress messages")
-    run.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a parameter, e.g. controller.k_at=0.0005 (repeatable)",
+    settings(run)
+    val = command("validate", "check a scenario file without running it")
+    val.add_argument("scenario", help="scenario TOML file (or a shipped name)")
+    val.add_argument(
+        "--show", action="store_true", help="print the scenario (with --set applied) as TOML"
     )
-    val = sub.add_parser("validate", help="check a scenario file without running it")
-    val.add_argument("scenario", help="scenario TOML file")
-    sw = sub.add_parser("sweep", help="run many random games (Monte Carlo) into Parquet chunks")
+    settings(val)
+    sw = command("sweep", "run many random games (Monte Carlo) into Parquet chunks")
     sw.add_argument(
         "scenario", help="scenario TOML file with a [random] section (and optionally [sweep])"
     )
@@ -81,28 +117,30 @@ def _build() -> argparse.ArgumentParser:
     )
     sw.add_argument("--resume", action="store_true", help="complete an interrupted sweep in --out")
     sw.add_argument(
+        "--allow-identical",
+        action="store_true",
+        help="run a sweep although the scenario draws nothing (every game the same)",
+    )
+    settings(sw)
+    sw.add_argument(
         "--chunk-size", type=_positive, default=1000, help="games per Parquet chunk (default 1000)"
     )
     sw.add_argument(
         "--tol-pe",
-        type=float,
+        type=_distance,
         default=1.0,
         help="encirclement tolerance on pursuer-evader distances (m)",
     )
     sw.add_argument(
         "--tol-pp",
-        type=float,
+        type=_distance,
         default=0.25,
         help="encirclement tolerance on pursuer-pursuer distances (m)",
     )
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
-    sm = sub.add_parser(
-        "summarize", help="success rates, distance quantiles and figures of a sweep"
-    )
+    sm = command("summarize", "success rates, distance quantiles and figures of a sweep")
     sm.add_argument("folder", help="sweep folder written by `mesc sweep`")
-    be = sub.add_parser(
-        "bench", help="measure scenario-steps/s of the engine and the plain-Python loop"
-    )
+    be = command("bench", "measure scenario-steps/s of the engine and the plain-Python loop")
     be.add_argument("--games", type=_positive, default=2000, help="games in the compiled batch")
     be.add_argument("--steps", type=_positive, default=4000, help="steps per game (dt = 5 ms)")
     be.add_argument(
@@ -127,6 +165,16 @@ def _positive(text: str) -> int:
     return value
 
 
+def _distance(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive distance (m), got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive distance (m), got {text!r}")
+    return value
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -145,7 +193,7 @@ def _run(args: argparse.Namespace) -> int:
     say = None if args.quiet else _stderr
     run_to_folder(
         args.scenario, args.out, seed=args.seed, animate=args.animate, progress=say,
-        settings=parse_settings(args.set),
+        settings=parse_settings(args.set), force=args.force,
     )  # fmt: skip
     if say:
         say(f"wrote {args.out}/metrics.json, trajectory.nc and figures")
@@ -153,42 +201,56 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from .runner import describe
-    from .scenario_file import load_scenario
+    from .runner import describe, load_with_settings
+    from .scenario_file import dumps
+    from .sweep import parse_settings
 
-    sc = load_scenario(args.scenario)
+    sc = load_with_settings(args.scenario, parse_settings(args.set))
     sc.realize()  # the draws must succeed too
-    print(f"ok: {describe(sc)}")
+    if args.show:
+        sys.stdout.write(dumps(sc))
+    else:
+        print(f"ok: {describe(sc)}")
     return 0
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from ._output import check_out, force_replace
     from .report import EXPERIMENTS, _stderr, reproduce
 
+    check_out(args.out, force=args.force)
     experiments = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
-    reproduce(args.out, experiments, model=args.model, progress=None if args.quiet else _stderr)
+    with force_replace(args.force):
+        reproduce(args.out, experiments, model=args.model, progress=None if args.quiet else _stderr)
     if not args.quiet:
         _stderr(f"wrote {args.out}/metrics.json and {args.out}/report.md")
     return 0
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .sweep import load_sweep_file, run_sweep
+    from .sweep import chunks_on_disk, load_sweep_file, parse_settings, run_sweep
 
     spec = load_sweep_file(
         args.scenario, count=args.count, seed=args.seed, chunk_size=args.chunk_size,
-        encircle_tolerance=(args.tol_pe, args.tol_pp),
+        encircle_tolerance=(args.tol_pe, args.tol_pp), settings=parse_settings(args.set),
     )  # fmt: skip
     bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(total=spec.total, unit="game", desc="sweep", dynamic_ncols=True)
 
     def progress(done: int, total: int, elapsed: float) -> None:
-        if bar is not None:
-            bar.n = done
-            bar.refresh()
+        nonlocal bar
+        if args.quiet:
+            return
+        if bar is None:  # the first call comes once every check has passed
+            from tqdm import tqdm
+
+            print(
+                f"mesc: sweep of {total} games into {args.out} ({done} already done)",
+                file=sys.stderr,
+                flush=True,
+            )
+            bar = tqdm(total=total, initial=done, unit="game", desc="sweep", dynamic_ncols=True)
+        bar.n = done
+        bar.refresh()
 
     try:
         run_sweep(
@@ -198,7 +260,21 @@ def _sweep(args: argparse.Namespace) -> int:
             workers=args.workers,
             scheduler=args.scheduler,
             progress=progress,
+            allow_identical=args.allow_identical,
         )
+    except KeyboardInterrupt as exc:
+        if bar is not None:
+            bar.close()
+            bar = None
+        kept = chunks_on_disk(args.out, spec)
+        if kept is None:
+            exc.add_note("nothing was written")
+        else:
+            exc.add_note(
+                f"kept {kept} of {spec.total} games in {args.out} "
+                "(rerun the same command with --resume to run the rest)"
+            )
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -235,31 +311,88 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _on_signal(signum: int, frame: object) -> None:
+    # one signal is enough: ignore the next ones while the clean-up runs
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Terminated(signum)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    commands = {
+        "reproduce": _reproduce,
+        "run": _run,
+        "validate": _validate,
+        "sweep": _sweep,
+        "summarize": _summarize,
+        "bench": _bench,
+    }
+    return commands[args.command](args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``mesc`` command; returns the exit code."""
+    """Entry point of the ``mesc`` command; returns the exit code.
+
+    Errors are one line on stderr: exit 2 for a bad argument, input file or output path,
+    1 for an internal error (``--debug`` shows its traceback), 130 after Ctrl-C (SIGINT)
+    and 143 after SIGTERM, saying what was kept.
+    """
     parser = _build()
-    args = parser.parse_args(argv)
-    try:
-        if args.command == "reproduce":
-            return _reproduce(args)
-        if args.command == "run":
-            return _run(args)
-        if args.command == "validate":
-            return _validate(args)
-        if args.command == "sweep":
-            return _sweep(args)
-        if args.command == "summarize":
-            return _summarize(args)
-        if args.command == "bench":
-            return _bench(args)
-    except MescError as exc:
-        print(f"mesc: error: {exc}", file=sys.stderr)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv:
+        parser.print_help(sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("mesc: interrupted; nothing was written", file=sys.stderr)
-        return 130
-    parser.error(f"unknown command {args.command!r}")
-    return 2
+    args = parser.parse_args(argv)
+    debug = getattr(args, "debug", False)
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            handlers[sig] = signal.signal(sig, _on_signal)
+    try:
+        return _dispatch(args)
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
+        name = signal.Signals(signum).name
+        notes = getattr(exc, "__notes__", None) or [_nothing_written(args)]
+        print(f"mesc: interrupted ({name}); {'; '.join(notes)}", file=sys.stderr)
+        return 128 + int(signum)
+    except BrokenPipeError:
+        # the reader went away (`mesc summarize DIR | head -1`): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+    except Exception as exc:
+        if debug:
+            raise
+        if isinstance(exc, MescError):
+            msg, code = str(exc), 2
+        elif isinstance(exc, OSError):
+            where = f"{exc.filename}: " if exc.filename else ""
+            msg, code = f"{where}{exc.strerror or exc}", 2
+        elif isinstance(exc, MemoryError):
+            msg, code = "out of memory (use a shorter duration or a larger record_every)", 2
+        else:
+            msg = f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)"
+            code = 1
+        print(f"mesc: error: {_one_line(msg)}", file=sys.stderr)
+        return code
+    finally:
+        for sig, old in handlers.items():
+            signal.signal(sig, old)
+
+
+def _nothing_written(args: argparse.Namespace) -> str:
+    out = getattr(args, "out", None) or getattr(args, "folder", None)
+    if out is None:
+        return "nothing was written"
+    from pathlib import Path
+
+    state = "left as it was" if Path(out).exists() else "not created"
+    return f"nothing was written ({out} {state}, no temporary folder left)"
 
 
 if __name__ == "__main__":  # pragma: no cover

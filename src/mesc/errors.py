@@ -40,3 +40,22 @@ class SimulationDivergedError(MescError, RuntimeError):
             f"numerical blow-up: {robot} of game {game} diverged at t = {time:.3f} s "
             "(state non-finite or above the divergence bounds); nothing was written"
         )
+
+
+class OutputError(MescError):
+    """An output path cannot be written or may not be replaced (names the path and why)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread by the CLI's SIGTERM handler (a ``KeyboardInterrupt``,
+    so every clean-up that handles Ctrl-C handles it too).
+
+    Attributes
+    ----------
+    signum : int
+        The signal received.
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(signum)

@@ -103,6 +103,17 @@ class RobotParams(_Params):
         v.positive("robot.body_radius", self.body_radius)
         v.positive_or_inf("robot.speed_limit", self.speed_limit)
         v.positive_or_inf("robot.turn_rate_limit", self.turn_rate_limit)
+        for name, limit, unit in (
+            ("mass", 1e6, "kg"),
+            ("axle_offset", 100.0, "m"),
+            ("inertia", 1e7, "kg m^2"),
+            ("wheel_radius", 100.0, "m"),
+            ("half_width", 100.0, "m"),
+            ("body_radius", 100.0, "m"),
+            ("speed_limit", 1e6, "m/s"),
+            ("turn_rate_limit", 1e6, "rad/s"),
+        ):
+            v.at_most(f"robot.{name}", getattr(self, name), limit, unit)
 
 
 @dataclass(frozen=True)
@@ -129,6 +140,7 @@ class AutopilotParams(_Params):
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "k3", "k4", "k_way"):
             v.positive(f"autopilot.{name}", getattr(self, name))
+            v.at_most(f"autopilot.{name}", getattr(self, name), 1e6)
 
 
 @dataclass(frozen=True)
@@ -268,10 +280,18 @@ class SimulationParams(_Params):
                 f"`simulation.dt` must be smaller than `simulation.duration` "
                 f"({self.duration!r} s), got {self.dt!r}"
             )
+        v.at_most("simulation.dt", self.dt, 1e3, "s")
+        if self.duration / self.dt > 1e9:
+            raise ParameterError(
+                f"`simulation.duration` must be at most 1e9 steps of `simulation.dt` "
+                f"({1e9 * self.dt:g} s), got {self.duration!r}"
+            )
         v.one_of("simulation.model", self.model, MODELS)
         v.one_of("simulation.integrator", self.integrator, INTEGRATORS)
         v.positive("simulation.divergence_speed", self.divergence_speed)
         v.positive("simulation.divergence_turn_rate", self.divergence_turn_rate)
+        v.at_most("simulation.divergence_speed", self.divergence_speed, 1e9, "m/s")
+        v.at_most("simulation.divergence_turn_rate", self.divergence_turn_rate, 1e9, "rad/s")
         if (
             isinstance(self.record_every, bool)
             or not isinstance(self.record_every, int)

@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ._output import atomic_folder
 from .engine import Result, simulate
+from .errors import ParameterError
+from .metrics import game_metrics
 from .report import _jsonable
-from .scenario_file import dumps, load_scenario
-from .trajectory import save_dataset
+from .scenario_file import dumps, load_scenario, with_settings
+from .trajectory import save_dataset, to_dataset
 from .world import Scenario
 
 
@@ -36,6 +40,82 @@ def describe(sc: Scenario) -> str:
     )
 
 
+def load_with_settings(
+    scenario: Scenario | str | Path, settings: dict[str, Any] | None = None
+) -> Scenario:
+    """Load ``scenario`` (a path or shipped name; a :class:`Scenario` as is) and apply
+    ``settings`` (``{"simulation.duration": 20}``, see :func:`~mesc.scenario_file.with_settings`)."""
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    return with_settings(sc, settings) if settings else sc
+
+
+def _memory_bytes() -> int | None:
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_record_size(game: Scenario, doubles_per_sample: int = 40) -> None:
+    """Refuse a recorded run whose trajectory would not fit in half of this machine's memory.
+
+    ``doubles_per_sample`` is what one robot's sample costs end to end (recorded state,
+    commands and torques, the derived states, the dataset and the figures).
+    """
+    sim = game.simulation
+    if not sim.record_every:
+        return
+    n_rec = sim.n_steps // sim.record_every + 1
+    robots = len(game.pursuers) + len(game.evaders)
+    need = n_rec * max(robots, 1) * doubles_per_sample * 8
+    memory = _memory_bytes()
+    if memory is not None and need > memory // 2:
+        raise ParameterError(
+            f"`simulation.duration` = {sim.duration:g} s records {n_rec:,} samples of {robots} "
+            f"robot(s) (about {need / 2**30:,.1f} GiB), more than half of this machine's "
+            f"memory ({memory / 2**30:,.1f} GiB); shorten it or raise `simulation.record_every`"
+        )
+
+
+def kernels_cold(modules: tuple[str, ...] = ("engine", "lanes")) -> bool:
+    """Whether numba's on-disk cache lacks the kernels of ``modules`` (first run: compiling).
+
+    A cheap look at the cache index files next to the sources; ``NUMBA_CACHE_DIR`` and
+    ``NUMBA_DISABLE_JIT`` are respected.
+    """
+    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        return False
+    here = Path(__file__).parent
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    for mod in modules:
+        src = here / f"{mod}.py"
+        try:
+            stamp = src.stat().st_mtime
+        except OSError:
+            continue
+        if cache:
+            found = list(Path(cache).rglob(f"{mod}.*.nbi"))
+        else:
+            found = list((here / "__pycache__").glob(f"{mod}.*.nbi"))
+        if not any(f.stat().st_mtime >= stamp for f in found):
+            return True
+    return False
+
+
+def compile_note(say: Callable[[str], None] | None) -> None:
+    """Say once that the kernels are being compiled, if numba's cache is cold."""
+    if say is not None and kernels_cold():
+        say("compiling kernels (first run, about a minute; cached afterwards)...")
+
+
+def _metrics(result: Result, sc: Scenario) -> dict:
+    if sc.kind == "autopilot":
+        from .experiments import metrics_a
+
+        return metrics_a(result, 0)
+    return game_metrics(result, 0)
+
+
 def run_to_folder(
     scenario: Scenario | str | Path,
     out: str | Path,
@@ -44,39 +124,47 @@ def run_to_folder(
     animate: bool = False,
     progress: Callable[[str], None] | None = None,
     settings: dict | None = None,
+    force: bool = False,
 ) -> dict:
     """Run one game and write ``metrics.json``, ``trajectory.nc``, ``scenario.toml``, figures.
 
     ``scenario.toml`` is the concrete game that ran (random draws filled in), so
-    ``mesc run DIR/scenario.toml`` repeats it exactly.  ``settings`` overrides parameters
-    (``{"controller.k_at": 0.0005}``), as a sweep's grid does.  With ``animate`` an
-    ``animation.gif`` is added.  Nothing is left behind if the run fails.
+    ``mesc run DIR/scenario.toml`` repeats it exactly.  ``settings`` overrides any field
+    (``{"controller.k_at": 0.0005, "simulation.duration": 20}``).  With ``animate`` an
+    ``animation.gif`` is added.  ``out`` is checked (and its temporary sibling created)
+    before the game runs: an existing folder is replaced only if mesc wrote it or
+    ``force`` is given, never the current folder or one holding the scenario file.
+    Nothing is left behind if the run fails.
     """
     import matplotlib.pyplot as plt
 
-    say = progress or (lambda msg: None)
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    if settings:
-        from .sweep import apply_setting
+    from . import plotting
+    from ._output import provenance
 
-        for key, value in settings.items():
-            sc = apply_setting(sc, key, value)
+    say = progress or (lambda msg: None)
+    protect = []
+    if not isinstance(scenario, Scenario) and Path(scenario).exists():
+        protect.append(Path(scenario))
+    sc = load_with_settings(scenario, settings)
     game = sc.realize(seed)
-    say(f"running {describe(game)}")
-    result = simulate(game)
-    metrics = result.metrics()
-    with atomic_folder(out) as tmp:
+    check_record_size(game)
+    with atomic_folder(out, force=force, protect=protect) as tmp:
+        say(f"running {describe(game)}")
+        compile_note(progress)
+        result = simulate(game)
+        metrics = _metrics(result, game)
         (tmp / "metrics.json").write_text(
             json.dumps(_jsonable(metrics), indent=2, allow_nan=False) + "\n"
         )
         (tmp / "scenario.toml").write_text(dumps(game))
         say("writing trajectory.nc")
-        save_dataset(result.to_dataset(), tmp / "trajectory.nc")
+        ds = to_dataset(result, 0, game, metrics)
+        save_dataset(ds, tmp / "trajectory.nc", provenance())
         for name, fig in result.plot().items():
             fig.savefig(tmp / f"{name}.png", dpi=110)
             plt.close(fig)
         if animate:
             say("rendering animation.gif")
-            anim = result.animate(str(tmp / "animation.gif"))
+            anim = plotting.animate_game(result, str(tmp / "animation.gif"))
             plt.close(anim._fig)
     return metrics

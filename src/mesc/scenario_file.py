@@ -101,6 +101,9 @@ class _Ctx:
             raise self.fail(path, f"must be a number, got {value!r}")
         if math.isnan(value) or (math.isinf(value) and not allow_inf):
             raise self.fail(path, f"must be a finite number, got {value!r}")
+        # 1e9 in any unit is physically absurd here, and larger values overflow the step
+        if math.isfinite(value) and abs(value) > 1e9:
+            raise self.fail(path, f"must be at most 1e9 in magnitude, got {value!r}")
         if positive and value <= 0:
             raise self.fail(path, f"must be positive, got {value!r}")
         return float(value)
@@ -375,16 +378,96 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     return parse_scenario(doc, source)
 
 
+def read_text(path: str | Path, max_bytes: int = 1 << 24) -> str:
+    """The text of a scenario file; a :class:`ScenarioError` if it is not UTF-8 text."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror})") from None
+    if len(data) > max_bytes:
+        raise ScenarioError(f"{path}: larger than {max_bytes} bytes, not a scenario file")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{path}: not a UTF-8 text file (byte 0x{data[exc.start]:02x} at offset "
+            f"{exc.start}); save it as UTF-8"
+        ) from None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file (also a shipped name like ``"C1"``, see :func:`shipped`)."""
     p = Path(path)
+    if not str(path).strip():
+        raise ScenarioError("`scenario` must name a file, got an empty string")
     if not p.exists() and p.suffix == "" and str(path) in shipped_names():
         return shipped(str(path))
+    return loads(read_text(p), str(path))
+
+
+def _setting_path(key: str) -> list[str | int]:
+    """``"pursuers[1].position"`` -> ``["pursuers", 1, "position"]``."""
+    parts: list[str | int] = []
+    for seg in key.split("."):
+        name, _, rest = seg.partition("[")
+        if not name and not parts:
+            raise ScenarioError(f"`--set {key}`: the key must start with a name")
+        if name:
+            parts.append(name)
+        while rest:
+            idx, close, rest = rest.partition("]")
+            if not close or not idx.isdigit() or (rest and not rest.startswith("[")):
+                raise ScenarioError(f"`--set {key}`: expected NAME[INDEX], got {seg!r}")
+            parts.append(int(idx))
+            rest = rest[1:]
+    if any(p == "" for p in parts):
+        raise ScenarioError(f"`--set {key}`: empty name in the key")
+    return parts
+
+
+def with_settings(sc: Scenario, settings: dict[str, Any]) -> Scenario:
+    """``sc`` with any of its fields changed, validated as a scenario file is.
+
+    Keys are paths into the scenario's TOML document: ``"simulation.duration"``,
+    ``"controller.k_at"``, ``"pursuers[1].position"``, ``"name"``.  An unknown key is an
+    error with a suggestion of the closest known one.
+    """
+    doc = to_document(sc)
+    for key, value in settings.items():
+        parts = _setting_path(key)
+        if parts[0] == "sweep":
+            raise ScenarioError(f"`--set {key}`: the [sweep] table is read from the file only")
+        node: Any = doc
+        for depth, part in enumerate(parts[:-1]):
+            here = ".".join(str(p) for p in parts[: depth + 1])
+            nxt = parts[depth + 1]
+            if isinstance(part, int):
+                if not isinstance(node, list) or part >= len(node):
+                    size = len(node) if isinstance(node, list) else 0
+                    raise ScenarioError(
+                        f"`--set {key}`: there is no `{here}` (the scenario has {size})"
+                    )
+                node = node[part]
+                continue
+            if not isinstance(node, dict):
+                raise ScenarioError(f"`--set {key}`: `{here}` is not a table")
+            if part not in node:
+                node[part] = [] if isinstance(nxt, int) else {}
+            node = node[part]
+        last = parts[-1]
+        if isinstance(last, int):
+            if not isinstance(node, list) or last >= len(node):
+                raise ScenarioError(f"`--set {key}`: no element {last} to set")
+            node[last] = value
+        elif not isinstance(node, dict):
+            raise ScenarioError(f"`--set {key}`: the parent of `{last}` is not a table")
+        else:
+            node[last] = value
     try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror})") from None
-    return loads(text, str(path))
+        return parse_scenario(doc, "--set")
+    except ScenarioError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def to_document(sc: Scenario) -> dict:

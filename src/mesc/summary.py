@@ -96,8 +96,13 @@ def format_summary(summaries: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def summary_figures(df, group_by: list[str] | None, folder: Path) -> list[str]:
-    """Histogram and ECDF of the minimum distances (one curve per group); PNG names."""
+def summary_figures(
+    df, group_by: list[str] | None, folder: Path, note: str | None = None
+) -> list[str]:
+    """Histogram and ECDF of the minimum distances (one curve per group); PNG names.
+
+    ``note`` (e.g. ``"incomplete: 400 of 1000 games"``) is written as the figures' title.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -140,6 +145,8 @@ def summary_figures(df, group_by: list[str] | None, folder: Path) -> list[str]:
         ax2.set_title("ECDF")
         if len(groups) > 1:
             ax2.legend(fontsize=7)
+        if note:
+            fig.suptitle(note.split(" (")[0], color="firebrick")
         fig.tight_layout()
         name = f"{d}.png"
         fig.savefig(folder / name, dpi=100)
@@ -150,20 +157,36 @@ def summary_figures(df, group_by: list[str] | None, folder: Path) -> list[str]:
 
 def summarize(out: str | Path, write: bool = True) -> tuple[list[dict], str]:
     """Summarize a sweep folder; with ``write``, add ``summary/summary.json``, ``.md``, figures."""
-    from .sweep import MANIFEST, load_results
+    from .errors import MescError
+    from .sweep import MANIFEST, SweepSpec, column_name, load_results
 
     out = Path(out)
+    try:
+        manifest = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise MescError(f"{str(out)!r} is not a sweep folder (no {MANIFEST})") from None
+    except (OSError, ValueError) as exc:
+        raise MescError(
+            f"{str(out / MANIFEST)!r}: cannot read the sweep manifest ({exc})"
+        ) from None
     df = load_results(out)
-    manifest = json.loads((out / MANIFEST).read_text())
-    group_by = list(manifest.get("grid", {})) or None
+    group_by = [column_name(k) for k in manifest.get("grid", {})] or None
+    total = SweepSpec.from_manifest(manifest).total
     summaries = summarize_table(df, group_by)
+    note = None
+    if len(df) < total:
+        note = f"incomplete: {len(df)} of {total} games (`mesc sweep ... --resume` runs the rest)"
+        for s in summaries:
+            s["incomplete"] = {"games": int(len(df)), "total": int(total)}
     text = format_summary(summaries)
+    if note:
+        text = f"**{note}**\n\n{text}"
     if write:
-        from ._output import atomic_folder
+        from ._output import atomic_folder, force_replace
 
-        with atomic_folder(out / "summary") as tmp:
+        with force_replace(), atomic_folder(out / "summary") as tmp:
             (tmp / "summary.json").write_text(json.dumps(summaries, indent=1) + "\n")
-            figs = summary_figures(df, group_by, tmp)
+            figs = summary_figures(df, group_by, tmp, note)
             (tmp / "summary.md").write_text(
                 text + "\n" + "\n".join(f"![{f}]({f})" for f in figs) + "\n"
             )

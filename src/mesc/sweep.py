@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import MescError, ParameterError, ScenarioError
+from .errors import MescError, OutputError, ParameterError, ScenarioError
 from .params import P_DIJ, P_DIT
 from .scenario_file import dumps, loads
 from .world import Batch, Scenario
@@ -32,6 +32,19 @@ from .world import Batch, Scenario
 #: Parameters a sweep may vary: the packed, per-game ones.
 VARIABLE_SECTIONS = ("robot", "controller")
 MANIFEST = "sweep.json"
+
+
+def column_name(key: str) -> str:
+    """Table column of a swept parameter: ``"controller.k_at"`` -> ``"controller_k_at"``.
+
+    Column names are valid SQL identifiers (letters, digits, ``_``), so the Parquet files
+    can be queried without quoting (``SELECT controller_k_at FROM 'chunks/*.parquet'``).
+    """
+    return key.replace(".", "_")
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 def game_seed(seed: int, index: int) -> int:
@@ -43,21 +56,32 @@ def game_seed(seed: int, index: int) -> int:
 
 def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
     """``sc`` with one parameter changed, ``key`` like ``"controller.k_at"`` or ``"robot.speed_limit"``."""
+    import difflib
+
     from .scenario_file import _AP, _ESC, CONTROLLER_KINDS
 
     section, _, name = key.partition(".")
     if section not in VARIABLE_SECTIONS or not name:
+        close = difflib.get_close_matches(section, VARIABLE_SECTIONS, n=1)
+        hint = f"; did you mean `{close[0]}.{name}`?" if close and name else ""
         raise ParameterError(
-            f"`{key}` cannot be varied; expected robot.<field> or controller.<field>"
+            f"`{key}` cannot be varied per game; expected robot.<field> or controller.<field>{hint}"
         )
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise ParameterError(f"`{key}` must be a number, got {value!r}")
+    known = set(sc.robot.to_dict()) if section == "robot" else set(_AP) | set(_ESC)
+    if name not in known:
+        close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+        hint = (
+            f"; did you mean `{section}.{close[0]}`?"
+            if close
+            else f"; expected one of {', '.join(sorted(known))}"
+        )
+        raise ParameterError(f"`{key}` is not a {section} parameter{hint}")
+    if isinstance(value, float) and math.isfinite(value) and abs(value) > 1e9:
+        raise ParameterError(f"`{key}` must be at most 1e9 in magnitude, got {value!r}")
     try:
         if section == "robot":
-            if name not in sc.robot.to_dict():
-                raise ParameterError(
-                    f"`{key}` is not a robot parameter; expected one of {', '.join(sc.robot.to_dict())}"
-                )
             return sc.replace(robot=sc.robot.replace(**{name: float(value)}))
         if name in _AP:
             return sc.replace(autopilot=sc.autopilot.replace(**{name: float(value)}))
@@ -82,17 +106,24 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
 
 
 def parse_settings(pairs: Sequence[str]) -> dict[str, Any]:
-    """``["controller.k_at=0.0005", ...]`` -> ``{"controller.k_at": 0.0005}``."""
+    """``["controller.k_at=0.0005", ...]`` -> ``{"controller.k_at": 0.0005}``.
+
+    A value is read as a TOML value (``20``, ``1e-3``, ``[2, 3]``, ``true``, ``"esc"``),
+    else taken as text (``controller.kind=esc``).
+    """
+    import tomllib
+
     out: dict[str, Any] = {}
     for item in pairs:
         key, eq, raw = item.partition("=")
+        key = key.strip()
         if not eq or not key:
             raise ParameterError(f"`--set` must be KEY=VALUE, got {item!r}")
         try:
-            value: Any = float(raw)
-        except ValueError:
-            value = raw
-        out[key.strip()] = value
+            value: Any = tomllib.loads(f"v = {raw.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw.strip()
+        out[key] = value
     return out
 
 
@@ -133,10 +164,21 @@ class SweepSpec:
                 raise ParameterError(f"`{name}` must be a positive integer, got {v!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError(f"`seed` must be a non-negative integer, got {self.seed!r}")
+        tol = self.encircle_tolerance
+        if (
+            not isinstance(tol, tuple)
+            or len(tol) != 2
+            or not all(_is_number(t) and math.isfinite(t) and t > 0 for t in tol)
+        ):
+            raise ParameterError(
+                f"`encircle_tolerance` (--tol-pe, --tol-pp) must be two positive distances (m), "
+                f"got {tol!r}"
+            )
         for key, values in self.grid.items():
             if not isinstance(values, list) or not values:
                 raise ParameterError(f"`sweep.grid.{key}` must be a non-empty list, got {values!r}")
-            apply_setting(self.scenario, key, values[0])
+            for value in values:
+                apply_setting(self.scenario, key, value)
         for key, bounds in self.ranges.items():
             if (
                 not isinstance(bounds, list)
@@ -148,6 +190,10 @@ class SweepSpec:
                     f"`sweep.ranges.{key}` must be [low, high] with low <= high, got {bounds!r}"
                 )
             apply_setting(self.scenario, key, float(bounds[0]))
+            apply_setting(self.scenario, key, float(bounds[1]))
+        names = [column_name(k) for k in list(self.grid) + list(self.ranges)]
+        if len(set(names)) != len(names):
+            raise ParameterError("a parameter is both in `sweep.grid` and `sweep.ranges`")
 
     @property
     def grid_points(self) -> list[dict[str, Any]]:
@@ -164,6 +210,7 @@ class SweepSpec:
         return len(self.grid_points) * self.count
 
     def to_manifest(self) -> dict:
+        """The JSON-able description of the sweep (``sweep.json`` less its provenance)."""
         return {
             "scenario_toml": dumps(self.scenario),
             "count": self.count,
@@ -176,6 +223,7 @@ class SweepSpec:
 
     @classmethod
     def from_manifest(cls, data: dict) -> SweepSpec:
+        """Inverse of :meth:`to_manifest`."""
         return cls(
             loads(data["scenario_toml"], "sweep.json"), int(data["count"]), int(data["seed"]),
             dict(data["grid"]), dict(data["ranges"]), int(data["chunk_size"]),
@@ -219,7 +267,9 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     }
     for key in list(spec.grid) + list(spec.ranges):
         vals = [v[key] for v in values]
-        cols[key] = np.array(vals, dtype=object if any(isinstance(v, str) for v in vals) else float)
+        cols[column_name(key)] = np.array(
+            vals, dtype=object if any(isinstance(v, str) for v in vals) else float
+        )
     for i in range(n_p):
         cols[f"pursuer{i}_x0"] = np.array([g.pursuers[i].position[0] for g in games])
         cols[f"pursuer{i}_y0"] = np.array([g.pursuers[i].position[1] for g in games])
@@ -272,20 +322,24 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     return cols
 
 
-def run_chunk(manifest: dict, chunk: int) -> bytes:
-    """Run chunk ``chunk`` of a sweep and return it as Parquet bytes (for workers)."""
+def run_rows(manifest: dict, lo: int, hi: int) -> bytes:
+    """Run table rows ``lo`` to ``hi - 1`` of a sweep; Parquet bytes (what workers return)."""
     import io
 
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     spec = SweepSpec.from_manifest(manifest)
-    lo = chunk * spec.chunk_size
-    rows = range(lo, min(lo + spec.chunk_size, spec.total))
-    table = pa.table(_row_block(spec, rows))
+    table = pa.table(_row_block(spec, range(lo, min(hi, spec.total))))
     buf = io.BytesIO()
     pq.write_table(table, buf)
     return buf.getvalue()
+
+
+def run_chunk(manifest: dict, chunk: int) -> bytes:
+    """Run chunk ``chunk`` of a sweep and return it as Parquet bytes."""
+    size = int(manifest["chunk_size"])
+    return run_rows(manifest, chunk * size, (chunk + 1) * size)
 
 
 def _chunk_path(out: Path, chunk: int) -> Path:
@@ -294,11 +348,15 @@ def _chunk_path(out: Path, chunk: int) -> Path:
 
 def _write_atomic(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _done_chunks(out: Path, n_chunks: int) -> set[int]:
@@ -316,10 +374,142 @@ def _done_chunks(out: Path, n_chunks: int) -> set[int]:
     return done
 
 
-def _init_worker() -> None:
+def _chunk_rows(spec: SweepSpec, chunk: int) -> range:
+    lo = chunk * spec.chunk_size
+    return range(lo, min(lo + spec.chunk_size, spec.total))
+
+
+def chunks_on_disk(out: str | Path, spec: SweepSpec) -> int | None:
+    """Games of ``spec`` whose chunk is complete in ``out`` (``None``: no sweep folder)."""
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    if not (out / MANIFEST).exists():
+        return None
+    games = 0
+    for c in range(math.ceil(spec.total / spec.chunk_size)):
+        p = _chunk_path(out, c)
+        if p.exists():
+            try:
+                games += pq.read_metadata(p).num_rows
+            except Exception:
+                pass
+    return games
+
+
+def _watch_parent(ppid: int, period: float) -> None:
+    while True:
+        time.sleep(period)
+        if os.getppid() != ppid:  # the parent died (even by kill -9): stop at once
+            os._exit(1)
+
+
+def _init_worker(ppid: int, period: float = 0.5) -> None:
+    import signal
+    import threading
+
     import numba
 
     numba.set_num_threads(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    threading.Thread(target=_watch_parent, args=(ppid, period), daemon=True).start()
+
+
+def _flatten(doc: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(doc, dict):
+        out: dict[str, Any] = {}
+        for k, v in doc.items():
+            out.update(_flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+        return out
+    if isinstance(doc, list) and any(isinstance(v, dict) for v in doc):
+        out = {}
+        for i, v in enumerate(doc):
+            out.update(_flatten(v, f"{prefix}[{i}]"))
+        return out
+    return {prefix: doc}
+
+
+def manifest_differences(old: dict, new: dict) -> list[str]:
+    """Fields in which two sweep manifests differ (``count``, ``simulation.duration``, ...)."""
+    import tomllib
+
+    diffs = []
+    for key in sorted((set(old) | set(new)) - {"provenance"}):
+        a, b = old.get(key), new.get(key)
+        if key == "scenario_toml" and isinstance(a, str) and isinstance(b, str):
+            try:
+                fa, fb = _flatten(tomllib.loads(a)), _flatten(tomllib.loads(b))
+            except tomllib.TOMLDecodeError:
+                diffs.append("scenario")
+                continue
+            for k in sorted(set(fa) | set(fb)):
+                if fa.get(k) != fb.get(k):
+                    diffs.append(f"{k} ({fa.get(k)!r} there, {fb.get(k)!r} here)")
+        elif a != b:
+            diffs.append(f"{key} ({a!r} there, {b!r} here)")
+    return diffs
+
+
+def is_identical(spec: SweepSpec) -> bool:
+    """Whether every game of a grid point is the same (the scenario draws nothing)."""
+    if spec.ranges or spec.count < 2:
+        return False
+    g0 = spec.scenario.realize(game_seed(spec.seed, 0)).replace(seed=0)
+    g1 = spec.scenario.realize(game_seed(spec.seed, 1)).replace(seed=0)
+    return g0 == g1
+
+
+def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> None:
+    """Check ``out`` against ``spec`` (resume) or create it with its manifest."""
+    from ._output import MARKER, check_out, provenance
+
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise OutputError(f"`--out` must be a folder, got the file {str(out)!r}")
+        man = out / MANIFEST
+        if not man.exists():
+            raise OutputError(
+                f"`--out` {str(out)!r} exists and is not a sweep folder (no {MANIFEST})"
+            )
+        if not resume:
+            raise OutputError(
+                f"`--out` {str(out)!r} holds a sweep; use --resume to continue it or choose a new folder"
+            )
+        try:
+            old = json.loads(man.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise OutputError(f"{str(man)!r}: cannot read the sweep manifest ({exc})") from None
+        diffs = manifest_differences(old, manifest) if isinstance(old, dict) else ["everything"]
+        if diffs:
+            raise ParameterError(
+                f"`--resume`: {str(out)!r} holds another sweep; its {MANIFEST} differs in "
+                + "; ".join(diffs[:5])
+                + (f" and {len(diffs) - 5} more" if len(diffs) > 5 else "")
+            )
+        (out / "chunks").mkdir(exist_ok=True)
+        return
+    if resume:
+        raise OutputError(
+            f"`--resume`: {str(out)!r} does not exist, so there is nothing to resume "
+            "(drop --resume to start the sweep)"
+        )
+    check_out(out)
+    from ._output import _mkdir_tmp
+
+    tmp = _mkdir_tmp(out)
+    try:
+        (tmp / "chunks").mkdir()
+        (tmp / MARKER).write_text("This folder was written by mesc sweep.\n")
+        data = {**manifest, "provenance": provenance()}
+        _write_atomic(tmp / MANIFEST, (json.dumps(data, indent=1) + "\n").encode())
+        tmp.rename(out)
+    except BaseException as exc:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise OutputError(f"`--out` {str(out)!r}: cannot create it ({exc.strerror})") from None
+        raise
 
 
 def run_sweep(
@@ -330,52 +520,54 @@ def run_sweep(
     workers: int = 1,
     scheduler: str | None = None,
     progress: Callable[[int, int, float], None] | None = None,
+    allow_identical: bool = True,
+    block_size: int = 256,
 ) -> Path:
     """Run a sweep into folder ``out`` (``sweep.json`` + ``chunks/*.parquet``).
+
+    Every argument is checked, and the scheduler reached, before anything is written.
 
     Parameters
     ----------
     resume : bool
-        Continue a sweep whose folder exists (its manifest must match ``spec``).
+        Continue a sweep whose folder exists (its manifest must match ``spec``; the error
+        names the fields that differ).  Without it an existing folder is an error.
     workers : int
-        Local worker processes (1: in this process, numba using every core).
+        Local worker processes (1: in this process, numba using every core).  Workers
+        exit by themselves within a second if this process dies.
     scheduler : str, optional
-        Address of a Dask distributed scheduler (``tcp://host:port``): chunks run there.
+        Address of a Dask distributed scheduler (``tcp://host:port``): blocks run there.
     progress : callable, optional
-        Called as ``progress(games_done, games_total, elapsed_s)`` after each chunk.
+        Called as ``progress(games_done, games_total, elapsed_s)`` once all checks have
+        passed and after each block of games.
+    allow_identical : bool
+        Run even if the scenario draws nothing, so that every game of a grid point is the
+        same (``False``: a :class:`~mesc.errors.ParameterError`).
+    block_size : int
+        Games per unit of work (the progress step); chunks are assembled from blocks.
     """
+    import io
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from ._output import provenance
+
     out = Path(out)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"`workers` must be a positive integer, got {workers!r}")
+    if isinstance(block_size, bool) or not isinstance(block_size, int) or block_size < 1:
+        raise ParameterError(f"`block_size` must be a positive integer, got {block_size!r}")
+    if not allow_identical and is_identical(spec):
+        raise ParameterError(
+            f"the scenario {spec.scenario.name!r} draws nothing (no [random] section, no "
+            "sweep.ranges): all games of a grid point would be identical; add randomness, "
+            "use --count 1, or pass --allow-identical"
+        )
+    if not str(out).strip():
+        raise OutputError("`--out` must name a folder, got an empty string")
     manifest = spec.to_manifest()
-    n_chunks = math.ceil(spec.total / spec.chunk_size)
-    if out.exists():
-        man = out / MANIFEST
-        if not resume:
-            raise ParameterError(
-                f"`--out` {str(out)!r} exists; use --resume to continue it or choose a new folder"
-            )
-        if not man.exists():
-            raise ParameterError(f"`--out` {str(out)!r} is not a sweep folder (no {MANIFEST})")
-        if json.loads(man.read_text()) != manifest:
-            raise ParameterError(
-                f"`--resume`: {str(out)!r} holds another sweep (its {MANIFEST} differs from this one)"
-            )
-    else:
-        (out / "chunks").mkdir(parents=True)
-        _write_atomic(out / MANIFEST, (json.dumps(manifest, indent=1) + "\n").encode())
-    for stale in (out / "chunks").glob(".chunk-*.tmp-*"):
-        stale.unlink()
-    done = _done_chunks(out, n_chunks)
-    todo = [c for c in range(n_chunks) if c not in done]
-    t0 = time.perf_counter()
-    games_done = sum(min(spec.chunk_size, spec.total - c * spec.chunk_size) for c in done)
-
-    def finished(c: int, data: bytes) -> None:
-        nonlocal games_done
-        _write_atomic(_chunk_path(out, c), data)
-        games_done += min(spec.chunk_size, spec.total - c * spec.chunk_size)
-        if progress:
-            progress(games_done, spec.total, time.perf_counter() - t0)
-
+    client = None
     if scheduler is not None:
         try:
             from distributed import Client, as_completed
@@ -385,28 +577,92 @@ def run_sweep(
             ) from None
         try:
             client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            raise MescError(f"cannot reach the Dask scheduler at {scheduler!r} ({exc})") from None
-        try:
-            futures = {client.submit(run_chunk, manifest, c, pure=False): c for c in todo}
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise MescError(
+                f"`--scheduler`: cannot reach the Dask scheduler at {scheduler!r} ({exc})"
+            ) from None
+    try:
+        _open_sweep(out, spec, manifest, resume)
+        n_chunks = math.ceil(spec.total / spec.chunk_size)
+        for stale in (out / "chunks").glob(".chunk-*.tmp-*"):
+            stale.unlink()
+        done = _done_chunks(out, n_chunks)
+        todo = [c for c in range(n_chunks) if c not in done]
+        t0 = time.perf_counter()
+        games_done = sum(len(_chunk_rows(spec, c)) for c in done)
+        meta = {
+            b"mesc_provenance": json.dumps(provenance()).encode(),
+            b"mesc_sweep_seed": str(spec.seed).encode(),
+        }
+        blocks: list[tuple[int, int, int]] = []  # (chunk, lo, hi)
+        for c in todo:
+            rows = _chunk_rows(spec, c)
+            for lo in range(rows.start, rows.stop, block_size):
+                blocks.append((c, lo, min(lo + block_size, rows.stop)))
+        pending = {c: len(range(0, len(_chunk_rows(spec, c)), block_size)) for c in todo}
+        parts: dict[int, list[tuple[int, bytes]]] = {c: [] for c in todo}
+        if progress:
+            progress(games_done, spec.total, 0.0)
+
+        def finished(block: tuple[int, int, int], data: bytes) -> None:
+            nonlocal games_done
+            c, lo, hi = block
+            parts[c].append((lo, data))
+            pending[c] -= 1
+            if pending[c] == 0:
+                tables = [pq.read_table(io.BytesIO(d)) for _, d in sorted(parts.pop(c))]
+                table = pa.concat_tables(tables)
+                table = table.replace_schema_metadata({**(table.schema.metadata or {}), **meta})
+                buf = io.BytesIO()
+                pq.write_table(table, buf)
+                _write_atomic(_chunk_path(out, c), buf.getvalue())
+            games_done += hi - lo
+            if progress:
+                progress(games_done, spec.total, time.perf_counter() - t0)
+
+        if client is not None:
+            futures = {
+                client.submit(run_rows, manifest, lo, hi, pure=False): (c, lo, hi)
+                for c, lo, hi in blocks
+            }
             for fut in as_completed(futures):
                 finished(futures[fut], fut.result())
-        finally:
+        elif workers > 1:
+            _run_pool(manifest, blocks, workers, finished)
+        else:
+            for c, lo, hi in blocks:
+                finished((c, lo, hi), run_rows(manifest, lo, hi))
+    finally:
+        if client is not None:
             client.close()
-    elif workers > 1:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(
-            workers, mp_context=mp.get_context("spawn"), initializer=_init_worker
-        ) as pool:
-            futs = {pool.submit(run_chunk, manifest, c): c for c in todo}
-            for fut in as_completed(futs):
-                finished(futs[fut], fut.result())
-    else:
-        for c in todo:
-            finished(c, run_chunk(manifest, c))
     return out
+
+
+def _run_pool(manifest: dict, blocks: list, workers: int, finished: Callable) -> None:
+    """Run ``blocks`` in local worker processes; on any exception, stop them at once."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    pool = ProcessPoolExecutor(
+        workers,
+        mp_context=mp.get_context("spawn"),
+        initializer=_init_worker,
+        initargs=(os.getpid(),),
+    )
+    try:
+        futs = {pool.submit(run_rows, manifest, lo, hi): (c, lo, hi) for c, lo, hi in blocks}
+        for fut in as_completed(futs):
+            finished(futs[fut], fut.result())
+    except BaseException:
+        # do not wait for the running blocks (Ctrl-C, SIGTERM, a failed block): stop now
+        procs = list(getattr(pool, "_processes", {}).values())
+        for proc in procs:
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.join(5)
+        raise
+    pool.shutdown(wait=True)
 
 
 def load_results(out: str | Path):
@@ -421,20 +677,26 @@ def load_results(out: str | Path):
     return df.sort_values("row").reset_index(drop=True)
 
 
-def load_sweep_file(path: str | Path, **options) -> SweepSpec:
+def load_sweep_file(
+    path: str | Path, *, settings: dict[str, Any] | None = None, **options: Any
+) -> SweepSpec:
     """A :class:`SweepSpec` from a scenario file, its ``[sweep]`` table giving grid/ranges.
 
-    ``options`` are the other :class:`SweepSpec` fields (``count``, ``seed``, ...).
+    ``settings`` change fields of the scenario (as ``--set``, see
+    :func:`mesc.scenario_file.with_settings`); ``options`` are the other
+    :class:`SweepSpec` fields (``count``, ``seed``, ...).
     """
     import tomllib
 
-    from .scenario_file import load_scenario
+    from .scenario_file import load_scenario, read_text, with_settings
 
     sc = load_scenario(path)
+    if settings:
+        sc = with_settings(sc, settings)
     p = Path(path)
     table = None
     if p.exists():
-        table = tomllib.loads(p.read_text(encoding="utf-8")).get("sweep")
+        table = tomllib.loads(read_text(p)).get("sweep")
     grid, ranges = parse_sweep_table(table, str(path))
     try:
         return SweepSpec(sc, grid=grid, ranges=ranges, **options)

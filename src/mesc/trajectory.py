@@ -3,7 +3,10 @@
 Why NetCDF through xarray: a trajectory is labelled N-D data (time x robot, time x
 obstacle) with units and metadata; NetCDF keeps dimensions, coordinates, units and the
 scenario itself in one file that xarray, netCDF tools, MATLAB, Julia or R open directly.
-It is written with SciPy's NetCDF-3 writer, so no extra binary library is needed.
+It is written as NetCDF-4 (HDF5, through ``h5netcdf``) with zlib compression, and follows
+the CF-1.10 conventions (``Conventions``, ``history``, ``units``, ``long_name``); the
+attributes record which mesc, Python, numpy and numba wrote it, on which platform, when
+and with which command.
 
     >>> import xarray as xr                                      # doctest: +SKIP
     >>> ds = xr.open_dataset("out/trajectory.nc")                # doctest: +SKIP
@@ -128,9 +131,30 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
     return ds
 
 
-def save_dataset(ds, path: str | Path) -> None:
-    """Write a trajectory dataset as NetCDF (SciPy engine, NetCDF-3 64-bit offset)."""
-    ds.to_netcdf(path, engine="scipy", format="NETCDF3_64BIT")
+def save_dataset(ds, path: str | Path, provenance: dict[str, str] | None = None) -> None:
+    """Write a trajectory dataset as compressed NetCDF-4 (CF-1.10 attributes).
+
+    ``provenance`` (see :func:`mesc._output.provenance`; default: this process's) is added
+    to the global attributes, with a CF ``history`` line ``"DATE: COMMAND (mesc VERSION)"``.
+    """
+    from ._output import provenance as current
+
+    prov = current() if provenance is None else provenance
+    ds = ds.copy()
+    ds.attrs.update(
+        {
+            "Conventions": "CF-1.10",
+            "source": f"mesc {prov['mesc_version']}",
+            "history": f"{prov['date']}: {prov['command']} (mesc {prov['mesc_version']})",
+            **{f"mesc_{k}" if not k.startswith("mesc_") else k: v for k, v in prov.items()},
+        }
+    )
+    encoding = {
+        name: {"zlib": True, "complevel": 4, "shuffle": True}
+        for name, var in ds.variables.items()
+        if var.dtype.kind in "fiu" and var.ndim > 0
+    }
+    ds.to_netcdf(path, engine="h5netcdf", format="NETCDF4", encoding=encoding)
 
 
 def load_trajectory(path: str | Path):
@@ -140,6 +164,6 @@ def load_trajectory(path: str | Path):
     from .errors import MescError
 
     try:
-        return xr.load_dataset(path, engine="scipy")
+        return xr.load_dataset(path)
     except (OSError, ValueError, TypeError) as exc:
         raise MescError(f"{path}: cannot read the trajectory file ({exc})") from None
