@@ -106,8 +106,8 @@ def test_grid_sweep_records_values_and_uses_common_games(tmp_path):
     run_sweep(spec, tmp_path / "g")
     df = _table(tmp_path / "g")
     assert len(df) == 6
-    assert sorted(set(df["controller.k_at"])) == [0.0005, 0.0009]
-    assert set(df["robot.speed_limit"]) == {2.5}
+    assert sorted(set(df["controller_k_at"])) == [0.0005, 0.0009]
+    assert set(df["robot_speed_limit"]) == {2.5}
     a, b = df[df["grid_point"] == 0], df[df["grid_point"] == 1]
     assert list(a["seed"]) == list(b["seed"])  # same draws at every grid point
     assert list(a["pursuer1_x0"]) == list(b["pursuer1_x0"])
@@ -123,7 +123,7 @@ def test_grid_sweep_records_values_and_uses_common_games(tmp_path):
                 "--seed",
                 str(int(row["seed"])),
                 "--set",
-                f"controller.k_at={row['controller.k_at']}",
+                f"controller.k_at={row['controller_k_at']}",
                 "--out",
                 str(out),
                 "--quiet",
@@ -133,7 +133,7 @@ def test_grid_sweep_records_values_and_uses_common_games(tmp_path):
     )
     full = json.loads((out / "metrics.json").read_text())
     spec_full = _spec(
-        count=3, chunk=4, duration=200.0, grid={"controller.k_at": [row["controller.k_at"]]}
+        count=3, chunk=4, duration=200.0, grid={"controller.k_at": [row["controller_k_at"]]}
     )
     assert spec_full.game(int(row["game"]))[0] == mesc.load_scenario(out / "scenario.toml")
     assert full["duration_s"] == 200.0
@@ -143,8 +143,8 @@ def test_ranges_are_drawn_per_game_within_bounds(tmp_path):
     spec = _spec(count=6, chunk=6, ranges={"controller.d_range": [6.0, 8.0]})
     run_sweep(spec, tmp_path / "r")
     df = _table(tmp_path / "r")
-    assert df["controller.d_range"].between(6.0, 8.0).all()
-    assert df["controller.d_range"].nunique() == 6
+    assert df["controller_d_range"].between(6.0, 8.0).all()
+    assert df["controller_d_range"].nunique() == 6
 
 
 def test_sweep_file_section_and_bad_keys(tmp_path):

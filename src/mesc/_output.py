@@ -72,6 +72,8 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
     text = str(out)
     if not text.strip():
         raise OutputError("`--out` must name a folder, got an empty string")
+    if "\x00" in text:
+        raise OutputError(f"`--out` {text!r}: a path cannot contain a NUL character")
     path = Path(out)
     try:
         full = path.resolve()

@@ -142,10 +142,10 @@ def run_to_folder(
     from ._output import provenance
 
     say = progress or (lambda msg: None)
+    sc = load_with_settings(scenario, settings)
     protect = []
     if not isinstance(scenario, Scenario) and Path(scenario).exists():
         protect.append(Path(scenario))
-    sc = load_with_settings(scenario, settings)
     game = sc.realize(seed)
     check_record_size(game)
     with atomic_folder(out, force=force, protect=protect) as tmp:

@@ -108,9 +108,13 @@ class _Ctx:
             raise self.fail(path, f"must be positive, got {value!r}")
         return float(value)
 
-    def integer(self, value: Any, path: str, *, minimum: int = 0) -> int:
+    def integer(
+        self, value: Any, path: str, *, minimum: int = 0, maximum: int | None = None
+    ) -> int:
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
             raise self.fail(path, f"must be an integer >= {minimum}, got {value!r}")
+        if maximum is not None and value > maximum:
+            raise self.fail(path, f"must be an integer <= {maximum}, got {value!r}")
         return value
 
     def vec2(self, value: Any, path: str) -> tuple[float, float]:
@@ -265,12 +269,14 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
                     )
                 kw[key] = tuple(ctx.vec2(row, f"random.{key}[{k}]") for k, row in enumerate(box))
         if "obstacles" in rnd_t:
-            kw["obstacles"] = ctx.integer(rnd_t["obstacles"], "random.obstacles")
+            kw["obstacles"] = ctx.integer(rnd_t["obstacles"], "random.obstacles", maximum=10_000)
         for key in ("obstacle_radius", "min_separation"):
             if key in rnd_t:
                 kw[key] = ctx.number(rnd_t[key], f"random.{key}")
         if "max_tries" in rnd_t:
-            kw["max_tries"] = ctx.integer(rnd_t["max_tries"], "random.max_tries", minimum=1)
+            kw["max_tries"] = ctx.integer(
+                rnd_t["max_tries"], "random.max_tries", minimum=1, maximum=10_000_000
+            )
         try:
             random = RandomSpec(**kw)
         except MescError as exc:
@@ -380,6 +386,8 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
 def read_text(path: str | Path, max_bytes: int = 1 << 24) -> str:
     """The text of a scenario file; a :class:`ScenarioError` if it is not UTF-8 text."""
+    if "\x00" in str(path):
+        raise ScenarioError(f"{str(path)!r}: a file name cannot contain a NUL character")
     try:
         with open(path, "rb") as fh:
             data = fh.read(max_bytes + 1)
@@ -401,6 +409,8 @@ def load_scenario(path: str | Path) -> Scenario:
     p = Path(path)
     if not str(path).strip():
         raise ScenarioError("`scenario` must name a file, got an empty string")
+    if "\x00" in str(path):
+        raise ScenarioError(f"{str(path)!r}: a file name cannot contain a NUL character")
     if not p.exists() and p.suffix == "" and str(path) in shipped_names():
         return shipped(str(path))
     return loads(read_text(p), str(path))
