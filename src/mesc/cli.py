@@ -201,12 +201,14 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from .runner import describe, load_with_settings
-    from .scenario_file import dumps
-    from .sweep import parse_settings
+    from .runner import check_record_size, describe, load_with_settings
+    from .scenario_file import dumps, shipped_names
+    from .sweep import load_sweep_file, parse_settings
 
     sc = load_with_settings(args.scenario, parse_settings(args.set))
-    sc.realize()  # the draws must succeed too
+    check_record_size(sc.realize())  # the draws must succeed, the record fit in memory
+    if not isinstance(args.scenario, str) or args.scenario not in shipped_names():
+        load_sweep_file(args.scenario, count=1)  # a [sweep] table must name real parameters
     if args.show:
         sys.stdout.write(dumps(sc))
     else:
