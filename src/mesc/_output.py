@@ -28,6 +28,35 @@ MARKER = ".mesc-output"
 
 _FORCE: contextvars.ContextVar[bool] = contextvars.ContextVar("mesc_force_replace", default=False)
 
+#: Folders this process has put in place (what an interruption message can say was kept).
+committed: list[Path] = []
+_critical = {"depth": 0, "pending": 0}
+
+
+def defer_signal(signum: int) -> bool:
+    """For a signal handler: inside :func:`critical`, note ``signum`` and return ``True``
+    (the handler then returns; the interruption is raised when the section ends)."""
+    if _critical["depth"]:
+        _critical["pending"] = signum
+        return True
+    return False
+
+
+@contextmanager
+def critical() -> Iterator[None]:
+    """A section that a SIGINT/SIGTERM handler honouring :func:`defer_signal` does not
+    cut in two (the renames that put a folder in place)."""
+    from .errors import Terminated
+
+    _critical["depth"] += 1
+    try:
+        yield
+    finally:
+        _critical["depth"] -= 1
+        if not _critical["depth"] and _critical["pending"]:
+            signum, _critical["pending"] = _critical["pending"], 0
+            raise Terminated(signum)
+
 
 @contextmanager
 def force_replace(enabled: bool = True) -> Iterator[None]:
@@ -150,20 +179,22 @@ def atomic_folder(
         )
         yield tmp
         check_out(out, force=force, protect=protect)
-        try:
-            if out.exists():
-                old = out.with_name(f".{out.name}.old-{tmp.name.split('.tmp-', 1)[1]}")
-                out.rename(old)
-            tmp.rename(out)
-        except OSError as exc:
-            if old is not None and not out.exists():
-                old.rename(out)
-                old = None
-            raise OutputError(
-                f"`--out` {str(out)!r}: cannot rename into place ({exc.strerror})"
-            ) from None
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        with critical():
+            try:
+                if out.exists():
+                    old = out.with_name(f".{out.name}.old-{tmp.name.split('.tmp-', 1)[1]}")
+                    out.rename(old)
+                tmp.rename(out)
+            except OSError as exc:
+                if old is not None and not out.exists():
+                    old.rename(out)
+                    old = None
+                raise OutputError(
+                    f"`--out` {str(out)!r}: cannot rename into place ({exc.strerror})"
+                ) from None
+            committed.append(out)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

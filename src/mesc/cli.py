@@ -318,6 +318,10 @@ def _one_line(text: str) -> str:
 
 
 def _on_signal(signum: int, frame: object) -> None:
+    from ._output import defer_signal
+
+    if defer_signal(signum):  # a folder is being renamed into place: raise right after
+        return
     # one signal is enough: ignore the next ones while the clean-up runs
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -393,6 +397,10 @@ def _nothing_written(args: argparse.Namespace) -> str:
         return "nothing was written"
     from pathlib import Path
 
+    from ._output import committed
+
+    if any(Path(out) == c for c in committed):
+        return f"{out} was complete before the signal and is kept"
     state = "left as it was" if Path(out).exists() else "not created"
     return f"nothing was written ({out} {state}, no temporary folder left)"
 
