@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+import mesc
 from mesc import cli, report
 
 
@@ -107,3 +108,169 @@ def test_failed_run_keeps_the_previous_output(tmp_path, monkeypatch):
     assert cli.main(["reproduce", "--experiment", "C1", "--out", str(out), "--quiet"]) == 2
     assert (out / "metrics.json").read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["res"]
+
+
+# --- issue 13: never lose a user's files -------------------------------------------------
+
+
+def _short_c1(path, duration=1.0):
+    sc = mesc.shipped("C1")
+    mesc.dump_scenario(sc.replace(simulation=sc.simulation.replace(duration=duration)), path)
+    return path
+
+
+def test_existing_folder_of_the_user_is_never_replaced(tmp_path, monkeypatch, capsys):
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "thesis.txt").write_text("x")
+    _short_c1(d / "my.toml")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "d/my.toml", "--out", "d", "--quiet"]) == 2
+    assert "holds the scenario file" in capsys.readouterr().err
+    assert cli.main(["run", "d/my.toml", "--out", "d", "--quiet", "--force"]) == 2
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.md").write_text("y")
+    assert cli.main(["run", "d/my.toml", "--out", "other", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "not written by mesc" in err and "--force" in err
+    assert (other / "notes.md").read_text() == "y"
+    assert (d / "thesis.txt").read_text() == "x" and (d / "my.toml").exists()
+    assert cli.main(["reproduce", "--experiment", "A", "--out", "other", "--quiet"]) == 2
+    assert (other / "notes.md").read_text() == "y"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d", "other"]
+    # --force replaces a folder that is not the scenario's
+    assert cli.main(["run", "d/my.toml", "--out", "other", "--quiet", "--force"]) == 0
+    assert not (other / "notes.md").exists() and (other / ".mesc-output").exists()
+
+
+def test_a_folder_mesc_wrote_is_replaced_and_an_empty_one_used(tmp_path, capsys):
+    scen = _short_c1(tmp_path / "s.toml")
+    out = tmp_path / "o"
+    out.mkdir()  # empty: nothing to lose
+    assert cli.main(["run", str(scen), "--out", str(out), "--quiet"]) == 0
+    assert (out / ".mesc-output").exists()
+    first = (out / "metrics.json").stat().st_mtime_ns
+    assert cli.main(["run", str(scen), "--out", str(out), "--quiet"]) == 0
+    assert (out / "metrics.json").stat().st_mtime_ns >= first
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "s.toml"]
+
+
+def test_output_folders_have_normal_permissions(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        scen = _short_c1(tmp_path / "s.toml")
+        assert cli.main(["run", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "o").stat().st_mode) == 0o755
+    assert stat.S_IMODE((tmp_path / "o" / "metrics.json").stat().st_mode) == 0o644
+
+
+def test_out_is_checked_before_the_simulation(tmp_path, monkeypatch, capsys):
+    from mesc import runner
+
+    def never(*a, **k):
+        raise AssertionError("simulated although --out is refused")
+
+    monkeypatch.setattr(runner, "simulate", never)
+    monkeypatch.chdir(tmp_path)
+    for out in (".", "..", "", str(tmp_path)):
+        assert cli.main(["run", "C1", "--out", out, "--quiet"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 4
+
+
+def test_a_stale_temporary_folder_of_a_dead_process_is_removed(tmp_path):
+    stale = tmp_path / ".o.tmp-999999999-abcd"  # no such pid
+    stale.mkdir()
+    (stale / "trajectory.nc").write_bytes(b"x" * 100)
+    scen = _short_c1(tmp_path / "s.toml")
+    assert cli.main(["run", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "s.toml"]
+
+
+def test_file_system_failure_is_one_line_and_leaves_nothing(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from mesc import runner
+
+    def full(ds, path, prov=None):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(runner, "save_dataset", full)
+    scen = _short_c1(tmp_path / "s.toml")
+    assert cli.main(["run", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "trajectory.nc" in err
+    assert len(err.strip().splitlines()) == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]
+
+
+def test_internal_error_is_exit_1_one_line_and_debug_shows_it(tmp_path, monkeypatch, capsys):
+    from mesc import runner
+
+    def bug(*a, **k):
+        raise TypeError("unsupported operand")
+
+    monkeypatch.setattr(runner, "simulate", bug)
+    scen = _short_c1(tmp_path / "s.toml")
+    assert cli.main(["run", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("mesc: error: internal error: TypeError: unsupported operand")
+    assert len(err.strip().splitlines()) == 1 and "--debug" in err
+    with pytest.raises(TypeError):
+        cli.main(["run", str(scen), "--out", str(tmp_path / "o"), "--quiet", "--debug"])
+    with pytest.raises(TypeError):
+        cli.main(["--debug", "run", str(scen), "--out", str(tmp_path / "o"), "--quiet"])
+    assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]
+
+
+def test_bare_mesc_prints_usage(capsys):
+    assert cli.main([]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: mesc") and "reproduce" in err and "sweep" in err
+
+
+def test_python_dash_m_mesc_works():
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "mesc", "--version"], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0 and proc.stdout.strip() == f"mesc {mesc.__version__}"
+
+
+def test_set_changes_any_field_and_validate_shows_it(tmp_path, capsys):
+    argv = [
+        "validate", "C1", "--show", "--set", "simulation.duration=20", "--set", "name=mine",
+        "--set", "pursuers[1].position=[2, 3]", "--set", "controller.kind=esc",
+        "--set", "obstacles[0].radius=1.5", "--set", "robot.mass=70",
+    ]  # fmt: skip
+    assert cli.main(argv) == 0
+    sc = mesc.loads(capsys.readouterr().out)
+    assert sc.simulation.duration == 20.0 and sc.name == "mine"
+    assert sc.pursuers[1].position == (2.0, 3.0) and sc.controller.kind == "standard"
+    assert sc.obstacles[0].radius == 1.5 and sc.robot.mass == 70.0
+    assert cli.main(["validate", "C1", "--set", "simulation.model=reduced"]) == 0
+    assert "model reduced" in capsys.readouterr().out
+    assert cli.main(["validate", "C1", "--set", "controler.k_at=1"]) == 2
+    assert "did you mean `controller`" in capsys.readouterr().err
+
+
+def test_compile_note_when_the_cache_is_cold(tmp_path, monkeypatch, capsys):
+    from mesc import runner
+
+    scen = _short_c1(tmp_path / "s.toml")
+    assert cli.main(["run", str(scen), "--out", str(tmp_path / "a")]) == 0
+    assert not runner.kernels_cold()  # just compiled or loaded from the cache
+    assert "compiling kernels" not in capsys.readouterr().err
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty-cache"))
+    assert runner.kernels_cold()
+    monkeypatch.setattr(runner, "kernels_cold", lambda modules=(): True)
+    assert cli.main(["run", str(scen), "--out", str(tmp_path / "b")]) == 0
+    err = capsys.readouterr().err
+    assert "compiling kernels (first run, about a minute" in err

@@ -84,10 +84,120 @@ def test_resume_after_kill_completes_without_loss_or_duplicates(reference_table,
     assert not list(chunks.glob(".chunk-*"))
 
 
-def test_resume_refuses_another_sweep(tmp_path):
+def test_resume_refuses_another_sweep_and_names_the_fields(tmp_path):
     run_sweep(_spec(count=2, chunk=2), tmp_path / "a")
-    with pytest.raises(mesc.MescError, match="another sweep"):
-        run_sweep(_spec(count=3, chunk=2), tmp_path / "a", resume=True)
+    with pytest.raises(mesc.MescError, match="another sweep") as exc:
+        run_sweep(_spec(count=3, chunk=2, duration=5.0), tmp_path / "a", resume=True)
+    msg = str(exc.value)
+    assert "count (2 there, 3 here)" in msg
+    assert "simulation.duration (4.0 there, 5.0 here)" in msg
+    assert "chunk_size" not in msg and "seed" not in msg
+
+
+def test_resume_of_a_missing_folder_is_an_error(tmp_path):
+    with pytest.raises(mesc.MescError, match="nothing to resume"):
+        run_sweep(_spec(count=2, chunk=2), tmp_path / "nope", resume=True)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_argument_errors_are_found_before_sweep_json_is_written(tmp_path, capsys):
+    out = tmp_path / "s"
+    base = ["sweep", "PEG_random", "--count", "2", "--out", str(out), "--quiet"]
+    base += ["--set", "simulation.duration=2"]
+    for extra in (
+        ["--tol-pe", "-1"],
+        ["--tol-pp", "nan"],
+        ["--scheduler", "nota://host"],
+        ["--set", "controller.k_at=-1"],
+        ["--workers", "0"],
+    ):
+        try:
+            code = cli.main(base + extra)
+        except SystemExit as exc:
+            code = exc.code
+        assert code == 2
+        assert not out.exists(), extra
+    with pytest.raises(mesc.MescError, match="encircle_tolerance"):
+        run_sweep(_spec(count=2, chunk=2, encircle_tolerance=(-1.0, 0.25)), out)
+    assert not out.exists()
+    capsys.readouterr()
+    assert cli.main(base) == 0  # the corrected command needs no --resume
+
+
+def test_first_stderr_line_is_not_a_progress_bar(tmp_path, capsys):
+    out = tmp_path / "s"
+    argv = ["sweep", "PEG_random", "--count", "2", "--out", str(out)]
+    assert cli.main(argv + ["--set", "simulation.duration=2"]) == 0
+    first = capsys.readouterr().err.splitlines()[0]
+    assert first == f"mesc: sweep of 2 games into {out} (0 already done)"
+
+
+def test_progress_per_block_of_games(tmp_path):
+    seen = []
+    run_sweep(
+        _spec(count=8, chunk=8, duration=2.0),
+        tmp_path / "b",
+        block_size=3,
+        progress=lambda done, total, t: seen.append((done, total)),
+    )
+    assert seen == [(0, 8), (3, 8), (6, 8), (8, 8)]
+    assert len(list((tmp_path / "b" / "chunks").glob("*.parquet"))) == 1
+    ref = tmp_path / "ref"
+    run_sweep(_spec(count=8, chunk=8, duration=2.0), ref)
+    pd.testing.assert_frame_equal(_table(tmp_path / "b"), _table(ref))
+
+
+def test_a_scenario_without_randomness_is_refused_unless_allowed(tmp_path, capsys):
+    argv = ["sweep", "C1", "--count", "2", "--out", str(tmp_path / "s"), "--quiet"]
+    argv += ["--set", "simulation.duration=1"]
+    assert cli.main(argv) == 2
+    assert "identical" in capsys.readouterr().err and not (tmp_path / "s").exists()
+    assert cli.main(argv + ["--allow-identical"]) == 0
+    df = load_results(tmp_path / "s")
+    assert df.loc[0, "min_pursuer_evader_m"] == df.loc[1, "min_pursuer_evader_m"]
+
+
+def test_ctrl_c_says_what_was_kept(tmp_path, monkeypatch, capsys):
+    import mesc.sweep as sw
+
+    calls = []
+    real = sw.run_rows
+
+    def interrupt_second(manifest, lo, hi):
+        calls.append(lo)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(manifest, lo, hi)
+
+    monkeypatch.setattr(sw, "run_rows", interrupt_second)
+    out = tmp_path / "s"
+    argv = ["sweep", "PEG_random", "--count", "4", "--chunk-size", "2", "--out", str(out)]
+    argv += ["--set", "simulation.duration=2", "--quiet"]
+    assert cli.main(argv) == 130
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        f"mesc: interrupted (SIGINT); kept 2 of 4 games in {out} "
+        "(rerun the same command with --resume to run the rest)"
+    )
+    assert cli.main(["summarize", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "incomplete: 2 of 4 games" in text
+    summary = json.loads((out / "summary" / "summary.json").read_text())
+    assert summary[0]["incomplete"] == {"games": 2, "total": 4}
+    assert "incomplete: 2 of 4 games" in (out / "summary" / "summary.md").read_text()
+    monkeypatch.setattr(sw, "run_rows", real)
+    assert cli.main(argv + ["--resume"]) == 0
+    assert cli.main(["summarize", str(out)]) == 0
+    assert "incomplete" not in capsys.readouterr().out
+
+
+def test_set_on_sweep_changes_the_template(tmp_path):
+    out = tmp_path / "s"
+    argv = ["sweep", "PEG_random", "--count", "2", "--out", str(out), "--quiet"]
+    assert cli.main(argv + ["--set", "simulation.duration=1.5", "--set", "random.obstacles=3"]) == 0
+    spec = SweepSpec.from_manifest(json.loads((out / "sweep.json").read_text()))
+    assert spec.scenario.simulation.duration == 1.5 and spec.scenario.random.obstacles == 3
+    assert "obstacle2_x" in load_results(out) and "obstacle3_x" not in load_results(out)
 
 
 def test_dask_local_cluster_gives_identical_table(reference_table, tmp_path):

@@ -28,6 +28,21 @@ MARKER = ".mesc-output"
 
 _FORCE: contextvars.ContextVar[bool] = contextvars.ContextVar("mesc_force_replace", default=False)
 
+_COMMAND: contextvars.ContextVar[list[str] | None] = contextvars.ContextVar(
+    "mesc_command", default=None
+)
+
+
+@contextmanager
+def command_line(argv: Iterable[str]) -> Iterator[None]:
+    """Within the block, :func:`provenance` records ``argv`` as the command (the CLI's)."""
+    token = _COMMAND.set(list(argv))
+    try:
+        yield
+    finally:
+        _COMMAND.reset(token)
+
+
 #: Folders this process has put in place (what an interruption message can say was kept).
 committed: list[Path] = []
 _critical = {"depth": 0, "pending": 0}
@@ -207,7 +222,9 @@ def provenance(argv: Iterable[str] | None = None) -> dict[str, str]:
 
     from . import __version__
 
-    args = list(sys.argv if argv is None else argv)
+    if argv is None:
+        argv = _COMMAND.get() or sys.argv
+    args = list(argv)
     if args and args[0].endswith(("__main__.py", "cli.py")):
         args[0] = "mesc"
     return {

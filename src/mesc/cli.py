@@ -10,6 +10,7 @@ import sys
 import threading
 from collections.abc import Sequence
 
+from ._output import command_line
 from .errors import MescError, Terminated
 
 
@@ -359,7 +360,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for sig in (signal.SIGINT, signal.SIGTERM):
             handlers[sig] = signal.signal(sig, _on_signal)
     try:
-        return _dispatch(args)
+        with command_line(["mesc", *argv]):
+            return _dispatch(args)
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
         name = signal.Signals(signum).name
