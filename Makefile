@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= results
 
-.PHONY: reproduce test lint bench clean clean-cache
+.PHONY: reproduce test lint typecheck docs bench clean clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -25,12 +25,20 @@ test: $(VENV)/.installed-dev
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest
 
+# mypy over src/ (configured in pyproject.toml)
+typecheck: $(VENV)/.installed-dev
+	$(BIN)/python -m mypy
+
+# API reference from the docstrings (mkdocs + mkdocstrings) into site/
+docs: $(VENV)/.installed-dev
+	$(BIN)/python -m mkdocs build --strict
+
 lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 
 clean:
-	rm -rf $(VENV) results .pytest_cache
+	rm -rf $(VENV) results .pytest_cache site
 
 clean-cache:
 	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
