@@ -287,7 +287,7 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     pairs = list(itertools.combinations(range(n_p), 2))
     for i, j in pairs:
         cols[f"final_pp_{i}{j}_m"] = np.linalg.norm(pos[:, i] - pos[:, j], axis=1)
-    tgt = res.group_final  # the allocation at the end (mesc.allocation)
+    tgt = np.asarray(res.group_final)  # the allocation at the end (mesc.allocation)
     for i in range(n_p):
         ev = pos[np.arange(len(rows)), n_p + tgt[:, i]]
         cols[f"final_pe_{i}_m"] = np.linalg.norm(pos[:, i] - ev, axis=1)
@@ -305,10 +305,11 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     cols["collision_free"] = ok & ~np.any(np.isfinite(res.contact_t), axis=1)
     cols["encircled"] = ok & np.isfinite(res.encircle_t)
     cols["time_to_encircle_s"] = np.where(ok, res.encircle_t, np.nan)
-    n_e = res.encircle_t_evader.shape[1]
+    encircle_te = np.asarray(res.encircle_t_evader)
+    n_e = encircle_te.shape[1]
     if n_e > 1:  # per evader, by the group chasing it
         for e in range(n_e):
-            te = res.encircle_t_evader[:, e]
+            te = encircle_te[:, e]
             cols[f"encircled_e{e}"] = ok & np.isfinite(te)
             cols[f"time_to_encircle_e{e}_s"] = np.where(ok, te, np.nan)
     cols["success"] = cols["collision_free"] & cols["encircled"]
