@@ -364,17 +364,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         with command_line(["mesc", *argv]):
             return _dispatch(args)
     except KeyboardInterrupt as exc:
-        signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
-        name = signal.Signals(signum).name
-        notes = getattr(exc, "__notes__", None) or [_nothing_written(args)]
-        print(f"mesc: interrupted ({name}); {'; '.join(notes)}", file=sys.stderr)
-        return 128 + int(signum)
+        return _report_interrupt(args, exc)
     except BrokenPipeError:
         # the reader went away (`mesc summarize DIR | head -1`): stop quietly
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
     except Exception as exc:
+        interrupt = _interrupt_behind(exc)
+        if interrupt is not None and not debug:  # a clean-up failed after Ctrl-C / SIGTERM
+            return _report_interrupt(args, interrupt)
         if debug:
             raise
         if isinstance(exc, MescError):
@@ -392,6 +391,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         for sig, old in handlers.items():
             signal.signal(sig, old)
+
+
+def _interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
+    """The ``KeyboardInterrupt`` an exception was raised while handling, if any."""
+    seen = set()
+    cur: BaseException | None = exc
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, KeyboardInterrupt):
+            return cur
+        seen.add(id(cur))
+        cur = cur.__context__
+    return None
+
+
+def _report_interrupt(args: argparse.Namespace, exc: KeyboardInterrupt) -> int:
+    signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
+    name = signal.Signals(signum).name
+    notes = getattr(exc, "__notes__", None) or [_nothing_written(args)]
+    print(f"mesc: interrupted ({name}); {'; '.join(notes)}", file=sys.stderr)
+    return 128 + int(signum)
 
 
 def _nothing_written(args: argparse.Namespace) -> str:

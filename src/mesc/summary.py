@@ -184,7 +184,12 @@ def summarize(out: str | Path, write: bool = True) -> tuple[list[dict], str]:
     if write:
         from ._output import atomic_folder, force_replace
 
-        with force_replace(), atomic_folder(out / "summary") as tmp:
+        old = out / "summary"
+        # a summary written before the marker file existed holds only what summarize writes
+        ours = old.is_dir() and all(
+            p.name in ("summary.json", "summary.md") or p.suffix == ".png" for p in old.iterdir()
+        )
+        with force_replace(ours), atomic_folder(old) as tmp:
             (tmp / "summary.json").write_text(json.dumps(summaries, indent=1) + "\n")
             figs = summary_figures(df, group_by, tmp, note)
             (tmp / "summary.md").write_text(

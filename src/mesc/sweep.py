@@ -642,6 +642,8 @@ def run_sweep(
 def _run_pool(manifest: dict, blocks: list, workers: int, finished: Callable) -> None:
     """Run ``blocks`` in local worker processes; on any exception, stop them at once."""
     import multiprocessing as mp
+    import signal
+    import threading
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     pool = ProcessPoolExecutor(
@@ -650,8 +652,16 @@ def _run_pool(manifest: dict, blocks: list, workers: int, finished: Callable) ->
         initializer=_init_worker,
         initargs=(os.getpid(),),
     )
+    main = threading.current_thread() is threading.main_thread()
     try:
-        futs = {pool.submit(run_rows, manifest, lo, hi): (c, lo, hi) for c, lo, hi in blocks}
+        # the workers start while SIGINT is ignored, so they inherit that: Ctrl-C (sent to
+        # the whole process group) is the parent's to handle, even before they have started
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            futs = {pool.submit(run_rows, manifest, lo, hi): (c, lo, hi) for c, lo, hi in blocks}
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, old)
         for fut in as_completed(futs):
             finished(futs[fut], fut.result())
     except BaseException:
