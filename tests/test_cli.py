@@ -274,3 +274,21 @@ def test_compile_note_when_the_cache_is_cold(tmp_path, monkeypatch, capsys):
     assert cli.main(["run", str(scen), "--out", str(tmp_path / "b")]) == 0
     err = capsys.readouterr().err
     assert "compiling kernels (first run, about a minute" in err
+
+
+def test_an_error_while_cleaning_up_after_ctrl_c_is_the_interruption(tmp_path, monkeypatch, capsys):
+    from mesc import plotting
+
+    def animate(*a, **k):
+        try:
+            raise KeyboardInterrupt
+        finally:  # as matplotlib's writer does when its frame list is still empty
+            [][0]
+
+    monkeypatch.setattr(plotting, "animate_game", animate)
+    scen = _short_c1(tmp_path / "s.toml")
+    argv = ["run", str(scen), "--out", str(tmp_path / "o"), "--quiet", "--animate"]
+    assert cli.main(argv) == 130
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("mesc: interrupted (SIGINT); nothing was written")
+    assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]
