@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -342,3 +344,20 @@ def test_summary_statistics_on_a_hand_checkable_table():
         2 / 3
     )
     assert g2["encircled"]["rate"] == 1.0
+
+
+def test_summarize_into_a_closed_pipe_is_quiet(tmp_path):
+    out = tmp_path / "s"
+    argv = ["sweep", "PEG_random", "--count", "2", "--out", str(out), "--quiet"]
+    assert cli.main(argv + ["--set", "simulation.duration=1"]) == 0
+    env = dict(os.environ, PYTHONPATH=str(Path(mesc.__file__).parents[1]))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mesc", "summarize", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    proc.stdout.close()  # the reader is gone before anything is written (`| head -0`)
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert err == ""
