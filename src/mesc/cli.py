@@ -223,6 +223,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .report import EXPERIMENTS, _stderr, reproduce
 
     check_out(args.out, force=args.force)
+    if not args.quiet:
+        from .runner import compile_note
+
+        compile_note(_stderr)
     experiments = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
     with force_replace(args.force):
         reproduce(args.out, experiments, model=args.model, progress=None if args.quiet else _stderr)
@@ -232,6 +236,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from .runner import compile_note
     from .sweep import chunks_on_disk, load_sweep_file, parse_settings, run_sweep
 
     spec = load_sweep_file(
@@ -252,6 +257,7 @@ def _sweep(args: argparse.Namespace) -> int:
                 file=sys.stderr,
                 flush=True,
             )
+            compile_note(lambda msg: print(f"mesc: {msg}", file=sys.stderr, flush=True))
             bar = tqdm(total=total, initial=done, unit="game", desc="sweep", dynamic_ncols=True)
         bar.n = done
         bar.refresh()
