@@ -102,9 +102,11 @@ def kernels_cold(modules: tuple[str, ...] = ("engine", "lanes")) -> bool:
     return False
 
 
-def compile_note(say: Callable[[str], None] | None) -> None:
-    """Say once that the kernels are being compiled, if numba's cache is cold."""
-    if say is not None and kernels_cold():
+def compile_note(
+    say: Callable[[str], None] | None, modules: tuple[str, ...] = ("engine", "lanes")
+) -> None:
+    """Say that the kernels are being compiled, if numba's cache of ``modules`` is cold."""
+    if say is not None and kernels_cold(modules):
         say("compiling kernels (first run, about a minute; cached afterwards)...")
 
 
@@ -150,7 +152,7 @@ def run_to_folder(
     check_record_size(game)
     with atomic_folder(out, force=force, protect=protect) as tmp:
         say(f"running {describe(game)}")
-        compile_note(progress)
+        compile_note(progress, ("engine",))
         result = simulate(game)
         metrics = _metrics(result, game)
         (tmp / "metrics.json").write_text(
