@@ -297,3 +297,16 @@ def test_hostile_arguments(name, case, capsys):
 
 def test_corpus_is_large_enough():
     assert len(FILE_CASES) + len(ARGS) >= 60
+
+
+@pytest.mark.parametrize("out", ["/tmp", "/usr", "/", "/proc", "~"])
+def test_force_never_replaces_system_or_home_folders(out, monkeypatch, capsys):
+    from mesc import runner
+
+    def never(*a, **k):  # a regression stops here, before anything could be renamed
+        raise AssertionError("the run went on although --out is refused")
+
+    monkeypatch.setattr(runner, "simulate", never)
+    code = cli.main(["run", "C1", "--out", os.path.expanduser(out), "--force", "--quiet"])
+    assert code == 2
+    assert "choose a new folder" in capsys.readouterr().err

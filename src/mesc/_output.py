@@ -128,8 +128,13 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
         raise OutputError(
             f"`--out` {text!r} is the current folder or one of its parents; choose a new folder"
         )
-    if full == Path.home().resolve() or full.parent == full:
+    home = Path.home().resolve()
+    if full == home or full in home.parents or full.parent == full:
         raise OutputError(f"`--out` {text!r} is the home or root folder; choose a new folder")
+    if full.parent.parent == full.parent or (full.is_dir() and os.path.ismount(full)):
+        raise OutputError(
+            f"`--out` {text!r} is a top-level folder or a mount point; choose a new folder"
+        )
     for p in protect:
         try:
             pf = Path(p).resolve()
