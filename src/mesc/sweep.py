@@ -464,7 +464,8 @@ def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> Non
     """Check ``out`` against ``spec`` (resume) or create it with its manifest."""
     from ._output import MARKER, check_out, provenance
 
-    if out.exists() or out.is_symlink():
+    empty = out.is_dir() and not out.is_symlink() and not any(out.iterdir())
+    if (out.exists() or out.is_symlink()) and not (empty and not resume):
         if not out.is_dir():
             raise OutputError(f"`--out` must be a folder, got the file {str(out)!r}")
         man = out / MANIFEST
