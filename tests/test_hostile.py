@@ -155,6 +155,7 @@ ARGS = {
     "out_dotdot": (["run", "{g}", "--out", ".."], "current folder"),
     "out_cwd_absolute": (["run", "{g}", "--out", "{t}/work"], "current folder"),
     "out_existing_folder": (["run", "{g}", "--out", "{t}/mine"], "not written by mesc"),
+    "out_sweep_folder": (["run", "{g}", "--out", "{t}/broken"], "holds a sweep"),
     "out_scenario_folder_forced": (
         ["run", "{t}/mine/my.toml", "--out", "{t}/mine", "--force"],
         "holds the scenario",

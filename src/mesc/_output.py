@@ -155,6 +155,11 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
             raise OutputError(
                 f"`--out` {text!r}: cannot read the folder ({exc.strerror})"
             ) from None
+        if "sweep.json" in names:
+            raise OutputError(
+                f"`--out` {text!r} holds a sweep (sweep.json and its chunks); choose a new "
+                "folder, or pass --force to replace it"
+            )
         if names and MARKER not in names:
             raise OutputError(
                 f"`--out` {text!r} exists and was not written by mesc (no {MARKER} file); "
