@@ -109,9 +109,10 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
     """Check that ``out`` may be written (and replaced); return it as a :class:`Path`.
 
     Raises :class:`~mesc.errors.OutputError` (naming the path and the reason) if ``out`` is
-    empty, the current folder or one of its parents, the home folder, a file, a folder
-    holding one of ``protect`` (the scenario being run), or an existing folder that mesc
-    did not write (no :data:`MARKER` file) unless ``force``.
+    empty, the current folder or one of its parents, the home folder or one of its parents,
+    an existing top-level folder or mount point, a file or a symbolic link, a folder holding
+    one of ``protect`` (the scenario being run); unless ``force``, also if it is an existing
+    folder that holds a sweep or that mesc did not write (no :data:`MARKER` file).
     """
     text = str(out)
     if not text.strip():
@@ -131,7 +132,7 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
     home = Path.home().resolve()
     if full == home or full in home.parents or full.parent == full:
         raise OutputError(f"`--out` {text!r} is the home or root folder; choose a new folder")
-    if full.parent.parent == full.parent or (full.is_dir() and os.path.ismount(full)):
+    if full.is_dir() and (full.parent.parent == full.parent or os.path.ismount(full)):
         raise OutputError(
             f"`--out` {text!r} is a top-level folder or a mount point; choose a new folder"
         )
@@ -172,7 +173,6 @@ def _mkdir_tmp(out: Path) -> Path:
     tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
         os.mkdir(tmp)  # mode 0o777 & ~umask (mkdtemp would give 0700)
     except OSError as exc:
         where = out.parent if exc.filename in (None, str(tmp)) else exc.filename
