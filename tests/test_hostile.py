@@ -217,7 +217,7 @@ ARGS = {
         ["sweep", "PEG_random", "--count", "2", "--out", "{t}/mine/thesis.txt"],
         "must be a folder",
     ),
-    "sweep_out_dot": (["sweep", "PEG_random", "--count", "2", "--out", "."], "sweep folder"),
+    "sweep_out_dot": (["sweep", "PEG_random", "--count", "2", "--out", "."], "current folder"),
     "sweep_out_cwd_parent": (["sweep", "PEG_random", "--count", "2", "--out", "{t}"], "sweep"),
     "sweep_out_proc": (["sweep", "PEG_random", "--count", "2", "--out", "/proc/mesc-s"], "/proc"),
     "sweep_scheduler_bad": (
