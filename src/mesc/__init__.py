@@ -6,7 +6,13 @@ backstepping autopilot (:mod:`mesc.autopilot`, eq. 12-20) executes on nonholonom
 """
 
 from .engine import Result, simulate
-from .errors import MescError, ParameterError, ScenarioError, SimulationDivergedError
+from .errors import (
+    MescError,
+    OutputError,
+    ParameterError,
+    ScenarioError,
+    SimulationDivergedError,
+)
 from .esc import formation_equilibrium
 from .metrics import game_metrics
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
@@ -15,6 +21,7 @@ from .scenario_file import dump_scenario, dumps, load_scenario, loads, shipped, 
 from .trajectory import load_trajectory
 from .world import Batch, Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule
 
+#: The version of mesc: the only place it is written (pyproject.toml reads it).
 __version__ = "0.1.0"
 
 __all__ = [
@@ -24,6 +31,7 @@ __all__ = [
     "Evader",
     "MescError",
     "Obstacle",
+    "OutputError",
     "ParameterError",
     "Pursuer",
     "RandomSpec",

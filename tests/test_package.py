@@ -1,0 +1,45 @@
+"""Package files: licence, changelog, citation, one version, typing config."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import mesc
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.skipif(
+    not (ROOT / "pyproject.toml").exists(), reason="not run from a source checkout"
+)
+
+
+def test_the_version_is_written_in_one_place():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert "version" not in project["project"] and "version" in project["project"]["dynamic"]
+    assert project["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "mesc.__version__"}
+    assert re.fullmatch(r"\d+\.\d+\.\d+", mesc.__version__)
+    hits = [
+        p.relative_to(ROOT)
+        for p in [ROOT / "pyproject.toml", ROOT / "CITATION.cff", *ROOT.glob("src/mesc/*.py")]
+        if re.search(r"""(version_*\s*[=:]\s*["']\d+\.\d+\.\d+)""", p.read_text())
+    ]
+    assert hits == [Path("src/mesc/__init__.py")]
+
+
+def test_licence_changelog_and_citation():
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")
+    assert tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["license"] == "MIT"
+    assert "## [Unreleased]" in (ROOT / "CHANGELOG.md").read_text()
+    cff = (ROOT / "CITATION.cff").read_text()
+    assert "cff-version: 1.2.0" in cff and "preferred-citation:" in cff
+    assert "Modified Extremum Seeking Control for Target Tracking and Formation Control" in cff
+
+
+def test_typecheck_and_docs_targets_exist():
+    make = (ROOT / "Makefile").read_text()
+    assert "typecheck:" in make and "mypy" in make
+    assert "docs:" in make and "mkdocs build --strict" in make
+    assert "[tool.mypy]" in (ROOT / "pyproject.toml").read_text()
