@@ -292,3 +292,15 @@ def test_an_error_while_cleaning_up_after_ctrl_c_is_the_interruption(tmp_path, m
     err = capsys.readouterr().err.strip()
     assert err.startswith("mesc: interrupted (SIGINT); nothing was written")
     assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]
+
+
+def test_a_failed_run_removes_the_parents_it_created(tmp_path, capsys):
+    sc = mesc.shipped("C1")
+    wild = sc.replace(
+        robot=sc.robot.replace(speed_limit=float("inf"), turn_rate_limit=float("inf"))
+    )
+    mesc.dump_scenario(wild, tmp_path / "wild.toml")
+    argv = ["run", str(tmp_path / "wild.toml"), "--out", str(tmp_path / "a" / "b" / "c")]
+    assert cli.main([*argv, "--quiet"]) == 2  # a numerical blow-up at t = 0.010 s
+    assert "blow-up" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["wild.toml"]

@@ -169,6 +169,24 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
     return path
 
 
+def _missing_parents(out: Path) -> list[Path]:
+    """The parents of ``out`` that do not exist yet, the deepest first."""
+    missing = []
+    for parent in out.absolute().parents:
+        if parent.exists():
+            break
+        missing.append(parent)
+    return missing
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    for folder in folders:  # the deepest first
+        try:
+            folder.rmdir()
+        except OSError:
+            break
+
+
 def _mkdir_tmp(out: Path) -> Path:
     tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
     try:
@@ -196,7 +214,12 @@ def atomic_folder(
     protect = tuple(protect)
     out = check_out(out, force=force, protect=protect)
     remove_stale(out.parent, out.name)
-    tmp = _mkdir_tmp(out)
+    created = _missing_parents(out)
+    try:
+        tmp = _mkdir_tmp(out)
+    except BaseException:
+        _remove_empty(created)
+        raise
     old = None
     try:
         (tmp / MARKER).write_text(
@@ -222,6 +245,7 @@ def atomic_folder(
                 shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_empty(created)  # the parents this call created, if still empty
         raise
 
 
