@@ -17,7 +17,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -364,9 +364,9 @@ def _done_chunks(out: Path, n_chunks: int) -> set[int]:
     import pyarrow.parquet as pq
 
     done = set()
-    for c in range(n_chunks):
-        p = _chunk_path(out, c)
-        if p.exists():
+    for p in (out / "chunks").glob("chunk-*.parquet"):  # not a loop over every chunk index
+        c = int(p.stem.split("-")[1]) if p.stem.split("-")[1].isdigit() else -1
+        if 0 <= c < n_chunks and p == _chunk_path(out, c):
             try:
                 pq.read_metadata(p)
                 done.add(c)
@@ -388,13 +388,11 @@ def chunks_on_disk(out: str | Path, spec: SweepSpec) -> int | None:
     if not (out / MANIFEST).exists():
         return None
     games = 0
-    for c in range(math.ceil(spec.total / spec.chunk_size)):
-        p = _chunk_path(out, c)
-        if p.exists():
-            try:
-                games += pq.read_metadata(p).num_rows
-            except Exception:
-                pass
+    for p in (out / "chunks").glob("chunk-*.parquet"):
+        try:
+            games += pq.read_metadata(p).num_rows
+        except Exception:  # a damaged chunk is not kept (a resume runs it again)
+            pass
     return games
 
 
@@ -572,7 +570,7 @@ def run_sweep(
     client = None
     if scheduler is not None:
         try:
-            from distributed import Client, as_completed
+            from distributed import Client
         except ImportError:
             raise MescError(
                 "`--scheduler` needs the optional Dask extra: pip install 'mesc[dask]'"
@@ -589,20 +587,24 @@ def run_sweep(
         for stale in (out / "chunks").glob(".chunk-*.tmp-*"):
             stale.unlink()
         done = _done_chunks(out, n_chunks)
-        todo = [c for c in range(n_chunks) if c not in done]
+        todo = (c for c in range(n_chunks) if c not in done)  # lazily: n_chunks may be huge
         t0 = time.perf_counter()
         games_done = sum(len(_chunk_rows(spec, c)) for c in done)
         meta = {
             b"mesc_provenance": json.dumps(provenance()).encode(),
             b"mesc_sweep_seed": str(spec.seed).encode(),
         }
-        blocks: list[tuple[int, int, int]] = []  # (chunk, lo, hi)
-        for c in todo:
-            rows = _chunk_rows(spec, c)
-            for lo in range(rows.start, rows.stop, block_size):
-                blocks.append((c, lo, min(lo + block_size, rows.stop)))
-        pending = {c: len(range(0, len(_chunk_rows(spec, c)), block_size)) for c in todo}
-        parts: dict[int, list[tuple[int, bytes]]] = {c: [] for c in todo}
+        pending: dict[int, int] = {}  # blocks still to come, per chunk under way
+        parts: dict[int, list[tuple[int, bytes]]] = {}
+
+        def blocks() -> Iterator[tuple[int, int, int]]:  # (chunk, lo, hi), lazily
+            for c in todo:
+                rows = _chunk_rows(spec, c)
+                starts = range(rows.start, rows.stop, block_size)
+                pending[c], parts[c] = len(starts), []
+                for lo in starts:
+                    yield c, lo, min(lo + block_size, rows.stop)
+
         if progress:
             progress(games_done, spec.total, 0.0)
 
@@ -623,16 +625,11 @@ def run_sweep(
                 progress(games_done, spec.total, time.perf_counter() - t0)
 
         if client is not None:
-            futures = {
-                client.submit(run_rows, manifest, lo, hi, pure=False): (c, lo, hi)
-                for c, lo, hi in blocks
-            }
-            for fut in as_completed(futures):
-                finished(futures[fut], fut.result())
+            _run_dask(client, manifest, blocks(), finished)
         elif workers > 1:
-            _run_pool(manifest, blocks, workers, finished)
+            _run_pool(manifest, blocks(), workers, finished)
         else:
-            for c, lo, hi in blocks:
+            for c, lo, hi in blocks():
                 finished((c, lo, hi), run_rows(manifest, lo, hi))
     finally:
         if client is not None:
@@ -640,12 +637,37 @@ def run_sweep(
     return out
 
 
-def _run_pool(manifest: dict, blocks: list, workers: int, finished: Callable) -> None:
-    """Run ``blocks`` in local worker processes; on any exception, stop them at once."""
+def _run_dask(client: Any, manifest: dict, blocks: Iterator, finished: Callable) -> None:
+    """Run ``blocks`` on a Dask cluster, a bounded number of them in flight."""
+    from distributed import as_completed
+
+    window = max(8, 4 * sum(client.nthreads().values()))
+    todo = iter(blocks)
+    futures: dict[Any, tuple[int, int, int]] = {}
+
+    def submit() -> Any:
+        block = next(todo, None)
+        if block is None:
+            return None
+        fut = client.submit(run_rows, manifest, block[1], block[2], pure=False)
+        futures[fut] = block
+        return fut
+
+    ac = as_completed([f for f in (submit() for _ in range(window)) if f is not None])
+    for fut in ac:
+        finished(futures.pop(fut), fut.result())
+        nxt = submit()
+        if nxt is not None:
+            ac.add(nxt)
+
+
+def _run_pool(manifest: dict, blocks: Iterator, workers: int, finished: Callable) -> None:
+    """Run ``blocks`` in local worker processes, a bounded number in flight; on any
+    exception (Ctrl-C, SIGTERM, a failed block) stop the workers at once."""
     import multiprocessing as mp
     import signal
     import threading
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
     pool = ProcessPoolExecutor(
         workers,
@@ -653,20 +675,29 @@ def _run_pool(manifest: dict, blocks: list, workers: int, finished: Callable) ->
         initializer=_init_worker,
         initargs=(os.getpid(),),
     )
+    todo = iter(blocks)
+    running: dict[Future, tuple[int, int, int]] = {}
+
+    def fill(n: int) -> None:
+        for block in itertools.islice(todo, n):
+            running[pool.submit(run_rows, manifest, block[1], block[2])] = block
+
     main = threading.current_thread() is threading.main_thread()
     try:
         # the workers start while SIGINT is ignored, so they inherit that: Ctrl-C (sent to
         # the whole process group) is the parent's to handle, even before they have started
         old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
-            futs = {pool.submit(run_rows, manifest, lo, hi): (c, lo, hi) for c, lo, hi in blocks}
+            fill(2 * workers)
         finally:
             if main:
                 signal.signal(signal.SIGINT, old)
-        for fut in as_completed(futs):
-            finished(futs[fut], fut.result())
+        while running:
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=lambda f: running[f]):
+                finished(running.pop(fut), fut.result())
+            fill(2 * workers - len(running))
     except BaseException:
-        # do not wait for the running blocks (Ctrl-C, SIGTERM, a failed block): stop now
         procs = list(getattr(pool, "_processes", {}).values())
         for proc in procs:
             proc.terminate()
