@@ -174,7 +174,11 @@ def test_signal_during_sweep_with_workers(sig, sweep_reference, tmp_path):
         if proc.returncode == 128 + sig:
             last = err.strip().splitlines()[-1]
             assert last.startswith("mesc: interrupted") and "Traceback" not in err
-            assert ("kept" in last and "--resume" in last) or "nothing was written" in last
+            assert (
+                ("kept" in last and "--resume" in last)
+                or "nothing was written" in last
+                or "is complete" in last
+            )
         if out.exists():  # resume gives the rows of the uninterrupted sweep
             resumed = _start([*SWEEP, "--out", str(out), "--resume"], root)
             _, err = resumed.communicate(timeout=300)

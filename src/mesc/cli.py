@@ -279,6 +279,8 @@ def _sweep(args: argparse.Namespace) -> int:
         kept = chunks_on_disk(args.out, spec)
         if kept is None:
             exc.add_note("nothing was written")
+        elif kept == spec.total:
+            exc.add_note(f"all {kept} games were written before the signal: {args.out} is complete")
         else:
             exc.add_note(
                 f"kept {kept} of {spec.total} games in {args.out} "
