@@ -435,5 +435,19 @@ def _nothing_written(args: argparse.Namespace) -> str:
     return f"nothing was written ({out} {state}, no temporary folder left)"
 
 
+def entry() -> None:
+    """The ``mesc`` console script and ``python -m mesc``: :func:`main`, then exit.
+
+    After an interruption the process exits within seconds even if an exit handler of a
+    library (a thread or child process being joined) would wait for ever.
+    """
+    code = main()
+    if code >= 128:
+        timer = threading.Timer(10.0, os._exit, args=(code,))
+        timer.daemon = True
+        timer.start()
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

@@ -669,11 +669,10 @@ def _run_pool(manifest: dict, blocks: Iterator, workers: int, finished: Callable
     import threading
     from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
+    ctx = mp.get_context("spawn")
+    others = {p.pid for p in mp.active_children()}  # the caller's own, left alone
     pool = ProcessPoolExecutor(
-        workers,
-        mp_context=mp.get_context("spawn"),
-        initializer=_init_worker,
-        initargs=(os.getpid(),),
+        workers, mp_context=ctx, initializer=_init_worker, initargs=(os.getpid(),)
     )
     todo = iter(blocks)
     running: dict[Future, tuple[int, int, int]] = {}
@@ -698,7 +697,9 @@ def _run_pool(manifest: dict, blocks: Iterator, workers: int, finished: Callable
                 finished(running.pop(fut), fut.result())
             fill(2 * workers - len(running))
     except BaseException:
-        procs = list(getattr(pool, "_processes", {}).values())
+        # every worker, also one a signal caught between its start and its registration
+        # in the pool (it would be waited for at exit, for ever)
+        procs = [p for p in mp.active_children() if p.pid not in others]
         for proc in procs:
             proc.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
