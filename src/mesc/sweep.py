@@ -576,7 +576,15 @@ def run_sweep(
                 "`--scheduler` needs the optional Dask extra: pip install 'mesc[dask]'"
             ) from None
         try:
-            client = Client(scheduler, timeout="10s")
+            # a bad address fails here (a Client that failed on it hangs 20 s when collected)
+            from distributed.comm import parse_address
+            from distributed.comm.registry import get_backend
+
+            get_backend(parse_address(scheduler)[0])
+        except (ValueError, TypeError) as exc:
+            raise MescError(f"`--scheduler`: not a Dask scheduler address: {exc}") from None
+        try:
+            client = Client(scheduler, timeout="10s", set_as_default=False)
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise MescError(
                 f"`--scheduler`: cannot reach the Dask scheduler at {scheduler!r} ({exc})"
@@ -653,12 +661,13 @@ def _run_dask(client: Any, manifest: dict, blocks: Iterator, finished: Callable)
         futures[fut] = block
         return fut
 
-    ac = as_completed([f for f in (submit() for _ in range(window)) if f is not None])
-    for fut in ac:
-        finished(futures.pop(fut), fut.result())
-        nxt = submit()
-        if nxt is not None:
-            ac.add(nxt)
+    with client.as_current():  # the client is not made the process-wide default
+        ac = as_completed([f for f in (submit() for _ in range(window)) if f is not None])
+        for fut in ac:
+            finished(futures.pop(fut), fut.result())
+            nxt = submit()
+            if nxt is not None:
+                ac.add(nxt)
 
 
 def _run_pool(manifest: dict, blocks: Iterator, workers: int, finished: Callable) -> None:
