@@ -1,0 +1,5 @@
+"""``python -m mesc``: the ``mesc`` command."""
+
+from .cli import entry
+
+entry()
