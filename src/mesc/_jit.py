@@ -1,10 +1,135 @@
-"""The one place that decides how kernels are compiled."""
+"""The one place that decides how kernels are compiled and where compiled code is cached.
+
+Every compiled function of mesc is made by one of the decorators here:
+
+* :data:`kernel` -- a small pure function (a law, a stage), inlined into its callers;
+* :func:`jit` -- a function called from Python (a driver, a batch entry point);
+* :func:`specialise` -- a copy of a template function whose free names (the stages it
+  composes: a controller kind, the motion dispatch) are bound to given kernels, compiled
+  under its own name.  This is how one driver serves every registered controller kind.
+
+No stale code: numba's on-disk cache only checks the source file of the function itself, so
+a cached driver would keep running an old copy of a kernel edited in another file.  The cache
+therefore lives in a directory named by a hash of the source of every module of the package
+(:data:`SOURCE_HASH`); editing any of them selects a fresh directory, and everything is
+compiled anew on the next run.  Specialisations also carry in their name a hash of the
+source files of the kernels bound into them (a plug-in's module, for instance).
+
+Options: no fast-math (bit-stable results); ``error_model="numpy"``: a float division by
+zero gives inf/nan (caught by the blow-up check) instead of a Python exception, which keeps
+branches out of the loops.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import os
+import sys
+import types
+from pathlib import Path
+
+import numba
 from numba import njit
 
-#: Decorator for scalar kernels: compiled once, cached on disk, no fast-math (bit-stable).
-#: ``error_model="numpy"``: a float division by zero gives inf/nan (caught by the engine's
-#: divergence check) instead of a Python exception, which keeps branches out of the loops.
-kernel = njit(cache=True, nogil=True, error_model="numpy", inline="always")
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def _source_hash(paths) -> str:
+    h = hashlib.sha256()
+    for p in sorted(paths):
+        h.update(str(p.relative_to(_PACKAGE)).encode() if p.is_relative_to(_PACKAGE) else b"")
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+#: Hash of the source of every module of the package (names the cache directory).
+SOURCE_HASH = _source_hash(_PACKAGE.rglob("*.py"))
+
+
+def cache_root() -> Path:
+    """Parent of the cache directories: ``$MESC_CACHE_DIR``, else the user cache folder."""
+    env = os.environ.get("MESC_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "mesc"
+
+
+#: Where compiled kernels of this source tree are cached.
+CACHE_DIR = cache_root() / f"numba-{SOURCE_HASH}-py{sys.version_info[0]}{sys.version_info[1]}"
+
+
+def _cached(options: dict):
+    def deco(func):
+        # numba picks the cache directory when the dispatcher is made: point it at ours
+        # for this decoration only, so that a user's own numba code is not affected
+        old = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = str(CACHE_DIR)
+        try:
+            return njit(cache=True, nogil=True, error_model="numpy", **options)(func)
+        finally:
+            numba.config.CACHE_DIR = old
+
+    return deco
+
+
+#: Decorator for kernels: laws and stages, inlined into the driver that composes them (so
+#: that the loops over lanes vectorise as if written in one function).
+kernel = _cached({"inline": "always"})
+
+#: Decorator for compiled entry points called from Python.
+jit = _cached({})
+
+#: Decorator for the batch entry point that runs blocks of games on several threads.
+jit_parallel = _cached({"parallel": True})
+
+
+def file_hash(*funcs) -> str:
+    """Short hash of the source files defining ``funcs`` (compiled or plain functions)."""
+    paths = set()
+    for f in funcs:
+        py = getattr(f, "py_func", f)
+        try:
+            paths.add(Path(inspect.getfile(py)).resolve())
+        except (TypeError, OSError):  # built in, or defined interactively
+            paths.add(Path(f"<{getattr(py, '__qualname__', repr(py))}>"))
+    h = hashlib.sha256()
+    for p in sorted(paths, key=str):
+        h.update(str(p).encode())
+        if p.exists():
+            h.update(p.read_bytes())
+    return h.hexdigest()[:10]
+
+
+def specialise(template, name: str, parallel: bool = False, inline: bool = False, **bindings):
+    """Compile a copy of ``template`` with its free global names bound to ``bindings``.
+
+    Parameters
+    ----------
+    template : function
+        A plain Python function written against global names that are not defined in its
+        module (the stages it composes).
+    name : str
+        A name unique to this set of bindings (a Python identifier); the compiled copy is
+        cached under it.
+    parallel : bool
+        Compile with ``parallel=True`` (a ``prange`` over blocks).
+    inline : bool
+        Compile as a :data:`kernel` (inlined into its callers).
+    **bindings
+        Global name -> kernel (or constant).
+
+    Returns
+    -------
+    numba dispatcher
+    """
+    glb = dict(template.__globals__)
+    glb.update(bindings)
+    func = types.FunctionType(
+        template.__code__, glb, name, template.__defaults__, template.__closure__
+    )
+    func.__qualname__ = name
+    func.__module__ = template.__module__
+    func.__doc__ = template.__doc__
+    return (kernel if inline else jit_parallel if parallel else jit)(func)

@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
 
 _TWO_OVER_PI = 0.63661977236758134308  # 2 / pi
 # pi/2 = PIO2_1 + PIO2_2 + PIO2_3 (Cephes' split of pi/4, doubled: n * PIO2_1 is exact for
@@ -23,7 +24,7 @@ _PIO2_2 = 2.0 * 3.77489470793079817668e-8
 _PIO2_3 = 2.0 * 2.69515142907905952645e-15
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@kernel
 def sincos(x):
     """``(sin x, cos x)`` for a float ``x`` (rad)."""
     # x = n pi/2 + z with |z| <= pi/4, then the quadrant n mod 4 picks and signs the

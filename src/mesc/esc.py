@@ -18,21 +18,16 @@ interacts), the modified ESC gates pursuer pairs by ``d_range`` (eq. 30).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from ._jit import kernel
-from .params import (
-    P_DIJ,
-    P_DIK,
-    P_DIT,
-    P_DRANGE,
-    P_KAA,
-    P_KAO,
-    P_KAT,
-    P_ROBS,
-    EscParams,
-)
+from .controllers import ControllerKind, register_controller
+from .params import ROW, EscParams
+from .stages import clip_speed, target_feedforward
+
+__all__ = ["attraction_repulsion", "clip_speed", "esc_gradient", "esc_law", "mesc_stage"]
 
 
 @kernel
@@ -45,99 +40,130 @@ def attraction_repulsion(d, delta):
 
 
 @kernel
-def esc_gradient(i, pos, n_pursuers, group, tx, ty, obs, n_obs, p):
-    """``grad_{x^i} J`` of pursuer ``i``, eq. (30) with the obstacle term of eq. (31).
-
-    The pair term couples pursuers of the same group (``group[j] == group[i]``, the evader
-    they chase); pursuers of other groups enter the obstacle term like moving obstacles
-    (:mod:`mesc.allocation`).  With one evader this is eq. (30)-(31) exactly.
-
-    Parameters
-    ----------
-    i : int
-        Pursuer index.
-    pos : ndarray, shape (R, >=2)
-        Robot positions (m) in columns 0 and 1; rows ``0..n_pursuers-1`` are the pursuers.
-    group : ndarray of int, shape (>=n_pursuers,)
-        Evader index each pursuer chases.
-    tx, ty : float
-        Position of the pursuer's target (m).
-    obs : ndarray, shape (K, >=2)
-        Obstacle centres (m); the first ``n_obs`` rows are used.
-    p : ndarray, shape (N_PARAMS,)
-        Packed parameters (:func:`mesc.params.pack`); ranges stored squared.
-
-    Returns
-    -------
-    tuple of 2 floats
-        The gradient (m^2-scaled by the weights, see eq. 24).
-    """
-    xi = pos[i, 0]
-    yi = pos[i, 1]
-    dx = xi - tx
-    dy = yi - ty
-    h = attraction_repulsion(math.sqrt(dx * dx + dy * dy), p[P_DIT])
-    gx = p[P_KAT] * dx * h
-    gy = p[P_KAT] * dy * h
-    kaa = p[P_KAA]
-    dij = p[P_DIJ]
-    drange2 = p[P_DRANGE]
-    kao = p[P_KAO]
-    dik = p[P_DIK]
-    robs2 = p[P_ROBS]
-    gi = group[i]
-    for j in range(n_pursuers):
-        if j == i:
-            continue
-        dx = xi - pos[j, 0]
-        dy = yi - pos[j, 1]
-        d2 = dx * dx + dy * dy
-        if group[j] == gi:
-            if d2 < drange2:  # K_ij^mod of eq. (30)
-                g = attraction_repulsion(math.sqrt(d2), dij)
-                gx += kaa * dx * g
-                gy += kaa * dy * g
-        elif d2 < robs2:  # another group's pursuer: a moving obstacle of eq. (31)
-            g = attraction_repulsion(math.sqrt(d2), dik)
-            gx += kao * dx * g
-            gy += kao * dy * g
-    for k in range(n_obs):
-        dx = xi - obs[k, 0]
-        dy = yi - obs[k, 1]
-        d2 = dx * dx + dy * dy
-        if d2 < robs2:  # K_ik^obs of eq. (31)
-            g = attraction_repulsion(math.sqrt(d2), dik)
-            gx += kao * dx * g
-            gy += kao * dy * g
-    return gx, gy
-
-
-@kernel
-def clip_speed(vx, vy, speed_limit):
-    """Scale a velocity command down to ``speed_limit`` (m/s), keeping its direction.
-
-    The robot speed limit, the stability measure of docs/interpretation.md (``inf``
-    disables it); applied to every command handed to an autopilot.
-    """
-    sp2 = vx * vx + vy * vy
-    if sp2 > speed_limit * speed_limit:
-        scale = speed_limit / math.sqrt(sp2)
-        vx *= scale
-        vy *= scale
-    return vx, vy
-
-
-@kernel
 def esc_law(gx, gy, vtx, vty, k):
     """Control law of eq. (29): ``u^i = x_t_dot - k grad_i J`` (m/s), before the speed limit."""
     return vtx - k * gx, vty - k * gy
 
 
 @kernel
-def esc_command(gx, gy, vtx, vty, k, speed_limit):
-    """Eq. (29) clipped to the robot speed limit (:func:`esc_law` then :func:`clip_speed`)."""
-    ux, uy = esc_law(gx, gy, vtx, vty, k)
-    return clip_speed(ux, uy, speed_limit)
+def esc_gradient(S, W, n_p, n_e):
+    """``grad_{x^i} J`` of every pursuer of a block into ``W.gx``, ``W.gy`` (P, nl): eq. (30)
+    with the obstacle term of eq. (31).
+
+    The target term ``K_at (x^i - x^t) h^it``; pair terms ``K_aa (x^i - x^j) g_ar^ij`` of the
+    pursuers of the same group within ``d_range`` (``K_ij^mod``; the standard ESC's range is
+    infinite); pursuers of other groups (:mod:`mesc.allocation`) and obstacles within
+    ``r_obs`` (``K_ik^obs``) enter ``K_ao (x^i - x^k) g_ar^ik``.  With one evader this is
+    eq. (30)-(31) exactly.  Terms are added in index order: pairs, then obstacles.
+    """
+    nl = S.x.shape[1]
+    n_o = S.ox.shape[0]
+    P = W.P
+    sparse = n_o <= 63
+    for i in range(n_p):
+        for ln in range(nl):
+            ti = n_p + S.grp[i, ln]
+            dx = S.x[i, ln] - S.x[ti, ln]
+            dy = S.y[i, ln] - S.y[ti, ln]
+            h = attraction_repulsion(W.dpe_ownd[i, ln], P[ROW.delta_it, ln])
+            W.gx[i, ln] = P[ROW.k_at, ln] * dx * h
+            W.gy[i, ln] = P[ROW.k_at, ln] * dy * h
+        # a pair whose gate is shut in every lane adds nothing
+        for j in range(n_p):
+            lo, hi = min(i, j), max(i, j)
+            if j == i or not W.pseen[lo, hi]:
+                continue
+            for ln in range(nl):
+                dx = S.x[i, ln] - S.x[j, ln]
+                dy = S.y[i, ln] - S.y[j, ln]
+                d2 = W.dpp[lo, hi, ln]
+                d = W.dppd[lo, hi, ln]
+                same = (n_e == 1) or (S.grp[i, ln] == S.grp[j, ln])
+                pair = same & (d2 < P[ROW.d_range2, ln])  # K_ij^mod of eq. (30)
+                other = (not same) & (d2 < P[ROW.r_obs2, ln])  # a moving obstacle of eq. (31)
+                g = attraction_repulsion(d, P[ROW.delta_ij, ln])
+                go = attraction_repulsion(d, P[ROW.delta_ik, ln])
+                kaa = P[ROW.k_aa, ln]
+                kao = P[ROW.k_ao, ln]
+                gx = W.gx[i, ln]
+                gy = W.gy[i, ln]
+                W.gx[i, ln] = gx + kaa * dx * g if pair else (gx + kao * dx * go if other else gx)
+                W.gy[i, ln] = gy + kaa * dy * g if pair else (gy + kao * dy * go if other else gy)
+        if sparse:
+            # obstacles in range are few (a pursuer has one within r_obs about 1 % of the
+            # time): visit only those, lane by lane, from the sensing stage's bit mask
+            for ln in range(nl):
+                mk = W.mk[i, ln]
+                if mk == 0:
+                    continue
+                gx = W.gx[i, ln]
+                gy = W.gy[i, ln]
+                for o in range(n_o):
+                    if (mk >> o) & 1:  # K_ik^obs of eq. (31)
+                        dx = S.x[i, ln] - S.ox[o, ln]
+                        dy = S.y[i, ln] - S.oy[o, ln]
+                        g = attraction_repulsion(math.sqrt(dx * dx + dy * dy), P[ROW.delta_ik, ln])
+                        gx = gx + P[ROW.k_ao, ln] * dx * g
+                        gy = gy + P[ROW.k_ao, ln] * dy * g
+                W.gx[i, ln] = gx
+                W.gy[i, ln] = gy
+        else:
+            for o in range(n_o):
+                seen = False
+                for ln in range(nl):
+                    dx = S.x[i, ln] - S.ox[o, ln]
+                    dy = S.y[i, ln] - S.oy[o, ln]
+                    seen |= dx * dx + dy * dy < P[ROW.r_obs2, ln]
+                if not seen:
+                    continue
+                for ln in range(nl):
+                    dx = S.x[i, ln] - S.ox[o, ln]
+                    dy = S.y[i, ln] - S.oy[o, ln]
+                    d2 = dx * dx + dy * dy
+                    g = attraction_repulsion(math.sqrt(d2), P[ROW.delta_ik, ln])
+                    inside = d2 < P[ROW.r_obs2, ln]
+                    W.gx[i, ln] = W.gx[i, ln] + P[ROW.k_ao, ln] * dx * g if inside else W.gx[i, ln]
+                    W.gy[i, ln] = W.gy[i, ln] + P[ROW.k_ao, ln] * dy * g if inside else W.gy[i, ln]
+
+
+@kernel
+def mesc_stage(S, W, n_p, n_e, k, t, full, measured):
+    """The controller stage of the kinds ``standard`` and ``modified`` (contract in
+    :mod:`mesc.controllers`): :func:`esc_gradient`, then the law of eq. (29) with the
+    target's feed-forward."""
+    esc_gradient(S, W, n_p, n_e)
+    for i in range(n_p):
+        for ln in range(S.x.shape[1]):
+            vtx, vty = target_feedforward(S, W, i, ln, measured, full)
+            S.ux[i, ln], S.uy[i, ln] = esc_law(W.gx[i, ln], W.gy[i, ln], vtx, vty, W.P[ROW.k, ln])
+
+
+@dataclass(frozen=True)
+class PaperEscParams:
+    """The paper's ESC has no parameters beyond the shared potentials (:class:`EscParams`)."""
+
+
+register_controller(
+    ControllerKind(
+        "standard",
+        PaperEscParams,
+        mesc_stage,
+        ignores_range=True,
+        aliases=("esc",),
+        summary="standard ESC: eq. (29)-(31), every pursuer pair interacts",
+        reference="the paper, Section II.C, eq. (29)",
+    )
+)
+register_controller(
+    ControllerKind(
+        "modified",
+        PaperEscParams,
+        mesc_stage,
+        aliases=("mesc",),
+        summary="modified ESC (MESC): eq. (30)-(31), pursuer pairs gated by d_range",
+        reference="the paper, Section II.C, eq. (30)-(31)",
+    )
+)
 
 
 # ---------------------------------------------------------------- NumPy-level API
@@ -150,12 +176,6 @@ def pair_potential(d: np.ndarray | float, delta: float) -> np.ndarray:
     """
     d = np.asarray(d, dtype=float)
     return d**3 / 3.0 - delta * d**2 / 2.0
-
-
-def _packed(esc: EscParams) -> np.ndarray:
-    from .params import AutopilotParams, RobotParams, SimulationParams, pack
-
-    return pack(RobotParams(), AutopilotParams(), esc, SimulationParams())
 
 
 def performance(
@@ -178,7 +198,7 @@ def performance(
     x = np.asarray(pursuers, dtype=float)
     t = np.asarray(target, dtype=float)
     y = esc.k_at * pair_potential(np.linalg.norm(x - t, axis=1), esc.delta_it).sum()
-    d_range = esc.d_range if esc.kind != "standard" else math.inf
+    d_range = math.inf if _ignores_range(esc) else esc.d_range
     n = len(x)
     for i in range(n - 1):
         for j in range(i + 1, n):
@@ -196,18 +216,17 @@ def gradient(
 ) -> np.ndarray:
     """``grad_{x^i} J`` for every pursuer, eq. (30)-(31), shape ``(N, 2)``.
 
-    Thin wrapper over the compiled :func:`esc_gradient` used by the engine.
+    Evaluated by the engine's own :func:`esc_gradient` on a block of one game.
     """
-    x = np.ascontiguousarray(pursuers, dtype=float)
-    obs = np.zeros((0, 2)) if obstacles is None else np.ascontiguousarray(obstacles, float)
-    p = _packed(esc)
-    out = np.empty_like(x)
-    group = np.zeros(len(x), dtype=np.int64)
-    for i in range(len(x)):
-        out[i] = esc_gradient(
-            i, x, len(x), group, float(target[0]), float(target[1]), obs, len(obs), p
-        )
-    return out
+    from .driver import esc_gradient_now
+
+    return esc_gradient_now(pursuers, target, obstacles, esc)
+
+
+def _ignores_range(esc: EscParams) -> bool:
+    from .controllers import get_controller
+
+    return get_controller(esc.kind).ignores_range
 
 
 def formation_equilibrium(n_pursuers: int, esc: EscParams) -> tuple[float, float]:
@@ -236,7 +255,7 @@ def formation_equilibrium(n_pursuers: int, esc: EscParams) -> tuple[float, float
     if not isinstance(n_pursuers, int) or n_pursuers < 1:
         raise ParameterError(f"`n_pursuers` must be a positive integer, got {n_pursuers!r}")
     n = n_pursuers
-    d_range = esc.d_range if esc.kind != "standard" else math.inf
+    d_range = math.inf if _ignores_range(esc) else esc.d_range
     m = np.arange(1, n)
     chord = 2.0 * np.sin(np.pi * m / n)
     weight = 1.0 - np.cos(2.0 * np.pi * m / n)

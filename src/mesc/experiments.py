@@ -13,7 +13,7 @@ import numpy as np
 
 from .engine import Result, simulate
 from .metrics import game_metrics, step_response_metrics
-from .params import P_KWAY, AutopilotParams, RobotParams
+from .params import ROW, AutopilotParams, RobotParams
 from .scenario_file import shipped
 from .world import Scenario, Schedule
 
@@ -115,7 +115,7 @@ def metrics_a(result: Result, b: int = 0) -> dict:
         out[f"settling_time_{key}_s"] = m["settling_time_s"]
         out[f"mse_{key}"] = m["mse"]
         out[f"settling_times_{key}_s"] = m["settling_times_s"]
-    out["k_way"] = float(result.batch.params[b, P_KWAY])
+    out["k_way"] = float(result.batch.params[b, ROW.k_way])
     out["model"] = result.model
     pos = result.state[b, :, 0, :2]
     wp = result.waypoints()[b, :, 0]
@@ -145,3 +145,12 @@ def run_c(number: int, settings: ExperimentSettings = ExperimentSettings()) -> t
     sc = scenario_c(number, settings)
     res = simulate(sc)
     return game_metrics(res), res
+
+
+def result_metrics(result, b: int = 0) -> dict:
+    """Metrics of game ``b``: game metrics, or tracking metrics for an autopilot test
+    (:func:`mesc.experiments.metrics_a`)."""
+    sc = result.scenario(b)
+    if sc is not None and sc.kind == "autopilot":
+        return metrics_a(result, b)
+    return game_metrics(result, b)

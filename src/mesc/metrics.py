@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .params import P_DIJ, P_DIT
+from .params import ROW
 
 
 def distance_series(result, b: int = 0) -> dict[str, np.ndarray]:
@@ -35,7 +35,7 @@ def distance_series(result, b: int = 0) -> dict[str, np.ndarray]:
         else np.zeros((len(result.t), 0))
     )
     pe = np.linalg.norm(pos[:, :n_p, None, :] - pos[:, None, n_p:, :], axis=-1)
-    obs = batch.obs_pos[b][None] + result.t[:, None, None] * batch.obs_vel[b][None]
+    obs = result.obstacles[b]  # as the motion stage moved them
     po = np.linalg.norm(pos[:, :n_p, None, :] - obs[:, None, :, :], axis=-1)
     nearest = po.min(axis=2) if po.shape[2] else np.full(pe.shape[:2], np.inf)
     return {
@@ -73,7 +73,7 @@ def game_metrics(result, b: int = 0) -> dict:
         )
     pairs = list(itertools.combinations(range(n_p), 2))
     pp_final = np.array([np.linalg.norm(pos[i] - pos[j]) for i, j in pairs])
-    group = batch.target[b] if result.group_final is None else result.group_final[b]
+    group = result.group_final[b]
     same = np.array([group[i] == group[j] for i, j in pairs], dtype=bool)  # formation pairs
     pe_final = np.array([np.linalg.norm(pos[i] - pos[n_p + group[i]]) for i in range(n_p)])
     out["final_pursuer_pursuer_m"] = pp_final.tolist()
@@ -87,7 +87,7 @@ def game_metrics(result, b: int = 0) -> dict:
     out["encircle_tolerance_m"] = list(result.encircle_tolerance)
     n_e = batch.n_robots - n_p
     names = batch.names
-    if result.encircle_t_evader is not None and n_e > 1:
+    if n_e > 1:
         out["evaders"] = [
             {
                 "name": names[n_p + e],
@@ -97,21 +97,20 @@ def game_metrics(result, b: int = 0) -> dict:
             }
             for e in range(n_e)
         ]
-    from .params import unpack_esc
-
-    if n_p and unpack_esc(p).kind in ("standard", "modified"):
-        # the paper's laws only: the robust and true-ESC laws balance elsewhere
+    sc = result.scenario(b)
+    if n_p and sc is not None and sc.controller.kind in ("standard", "modified"):
+        # the paper's laws only: the other kinds balance elsewhere
         from .esc import formation_equilibrium
 
         sizes = np.bincount(group, minlength=1)
-        side, radius = formation_equilibrium(int(sizes.max()), unpack_esc(p))
+        side, radius = formation_equilibrium(int(sizes.max()), sc.controller)
         out["analytic_pursuer_pursuer_m"] = _opt(side)
         out["analytic_pursuer_evader_m"] = _opt(radius)
     out["formation_error_pursuer_pursuer_m"] = (
-        float(np.sqrt(np.mean((pp_final[same] - p[P_DIJ]) ** 2))) if same.any() else None
+        float(np.sqrt(np.mean((pp_final[same] - p[ROW.delta_ij]) ** 2))) if same.any() else None
     )
     out["formation_error_pursuer_evader_m"] = (
-        float(np.sqrt(np.mean((pe_final - p[P_DIT]) ** 2))) if pe_final.size else None
+        float(np.sqrt(np.mean((pe_final - p[ROW.delta_it]) ** 2))) if pe_final.size else None
     )
     return out
 

@@ -5,13 +5,18 @@ Defaults are the paper's: Table I (robot), Table II (backstepping gains), Table 
 limit, the standard-ESC range) are marked as such; their choice is argued in
 ``docs/interpretation.md``.
 
-The numeric kernels take parameters as one flat ``float64`` vector per game, laid out by
-:func:`pack`; the ``P_*`` names below are that layout (indices, not tuning constants).
+The compiled stages read one game's parameters as a column of a ``float64`` array with a
+row per parameter.  The rows are derived from the dataclass fields (:data:`ROW`, names as
+the fields') plus a few derived quantities (reciprocals, squared ranges); :func:`pack`
+builds the column and :func:`unpack` inverts it (round trip tested).  A controller kind's
+own parameters (its dataclass, registered with the kind) are packed the same way by
+:func:`pack_fields`.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
@@ -19,20 +24,8 @@ import numpy as np
 
 from . import _validate as v
 
-# Layout of the packed parameter vector read by the compiled kernels.
-P_MASS, P_A, P_INERTIA, P_WHEEL_R, P_HALF_W, P_BODY_R, P_VMAX = range(7)
-P_K1, P_K2, P_K3, P_K4, P_KWAY = range(7, 12)
-P_ESC_MOD, P_KAT, P_KAA, P_KAO, P_DIT, P_DIJ, P_DIK, P_KESC, P_DRANGE, P_ROBS = range(12, 22)
-P_DT, P_DIV_SPEED, P_MODEL_FULL, P_TV_MEASURED, P_WMAX, P_EULER, P_DIV_TURN = range(22, 29)
-P_GATE_W, P_ATT_LIM, P_BAR_K, P_BAR_R, P_SWIRL, P_ROBUST = range(29, 35)
-P_ALLOC_RULE, P_ALLOC_PERIOD = range(35, 37)
-P_TRUE_ESC, P_TE_AMP, P_TE_FREQ, P_TE_SPREAD, P_TE_HP, P_TE_LP = range(37, 43)
-P_CENTER, P_BAR_SOFT, P_TIE = range(43, 46)
-N_PARAMS = 46
-
 MODELS = ("full", "reduced")
 INTEGRATORS = ("rk4", "euler")
-ESC_KINDS = ("standard", "modified", "robust", "true_esc")
 TARGET_VELOCITY = ("command", "measured")
 
 
@@ -133,14 +126,21 @@ class AutopilotParams(_Params):
 
 @dataclass(frozen=True)
 class EscParams(_Params):
-    """(Modified) ESC of eq. (21)-(31); defaults from Table V (the pursuit-evasion game).
+    """The pursuers' controller: its kind, and the potentials of eq. (21)-(31).
+
+    Defaults from Table V (the pursuit-evasion game).  The potentials' weights, desired
+    distances and ranges are shared by every kind that uses them (they also define the
+    desired formation of the encirclement test); a kind's own parameters are its
+    ``options`` (a frozen dataclass registered with the kind, see
+    :mod:`mesc.controllers`).
 
     Attributes
     ----------
     kind : str
-        ``"modified"`` (eq. 30-31, pursuer pairs gated by ``d_range``) or ``"standard"``
-        (eq. 29, every pursuer pair interacts); beyond the paper ``"robust"``
-        (:mod:`mesc.robust`) and ``"true_esc"`` (:mod:`mesc.true_esc`).
+        A registered controller kind: ``"modified"`` (eq. 30-31, pursuer pairs gated by
+        ``d_range``), ``"standard"`` (eq. 29, every pursuer pair interacts); beyond the
+        paper ``"robust"``, ``"true_esc"``, ``"pure_pursuit"``, ``"apollonius"`` and any
+        plug-in (``mesc.controllers.kinds()`` lists them).
     k_at, k_aa, k_ao : float
         Weights of the target, pursuer-pursuer and obstacle potentials (1/m^2 s-scaled).
     delta_it, delta_ij, delta_ik : float
@@ -149,25 +149,16 @@ class EscParams(_Params):
         Input constant k^i of eq. (29) (s^-1 m^-2 scaled).
     d_range : float
         Pursuer sensing range of K_ij^mod, eq. (30) (m). Table IV: 7.2 (Table V gives none).
+        The standard ESC ignores it (every pair interacts).
     r_obs : float
         Obstacle detection range of K_ik^obs, eq. (31) (m). Table V: 7.55.
     target_velocity : str
         What ``x_t-dot`` of eq. (29) is: ``"command"`` (the evader's velocity as given by its
         motion, Tables IV/V list it as an ESC parameter) or ``"measured"`` (the evader's
         current earth-frame velocity).
-    gate_width, attraction_limit, barrier_gain, barrier_range, swirl : float
-        Used by ``kind = "robust"`` only (:mod:`mesc.robust`, not in the paper): width of the
-        smooth gates (m), limit of the target attraction (m/s), barrier gain (m^2/s) and
-        range (m), tangential share of the obstacle push.
-    centering_gain, barrier_softening, tie_speed : float
-        Also ``kind = "robust"`` only: stiffness of the linear spring ``centering_gain
-        (d - delta_it)`` added to the target term (1/s), the offset (m) added to the gap in
-        the barrier ``1/(gap + barrier_softening)``, which bounds the push and its slope,
-        and the tangential command speed (m/s) over which the swirl's side blends.
-    dither_amplitude, dither_frequency, frequency_spread, highpass, lowpass
-        Used by ``kind = "true_esc"`` only (:mod:`mesc.true_esc`, not in the paper): dither
-        radius (m), base frequency (rad/s), per-pursuer frequency increment (fraction),
-        high- and low-pass cut-offs (rad/s).
+    options : dataclass or None
+        The kind's own parameters (an instance of its registered dataclass); ``None`` takes
+        that dataclass's defaults.
     """
 
     kind: str = "modified"
@@ -181,38 +172,72 @@ class EscParams(_Params):
     d_range: float = 7.2
     r_obs: float = 7.55
     target_velocity: str = "command"
-    gate_width: float = 2.0
-    attraction_limit: float = 2.5
-    barrier_gain: float = 1.0
-    barrier_range: float = 2.0
-    swirl: float = 0.6
-    centering_gain: float = 0.5
-    barrier_softening: float = 0.25
-    tie_speed: float = 0.2
-    dither_amplitude: float = 0.5
-    dither_frequency: float = 1.0
-    frequency_spread: float = 0.15
-    highpass: float = 0.5
-    lowpass: float = 0.1
+    options: Any = None
 
     def __post_init__(self) -> None:
-        v.one_of("controller.kind", self.kind, ESC_KINDS)
-        for name in ("gate_width", "attraction_limit", "barrier_range"):
-            v.positive(f"controller.{name}", getattr(self, name))
-        v.non_negative("controller.barrier_gain", self.barrier_gain)
-        v.non_negative("controller.swirl", self.swirl)
-        v.non_negative("controller.centering_gain", self.centering_gain)
-        v.positive("controller.barrier_softening", self.barrier_softening)
-        v.positive("controller.tie_speed", self.tie_speed)
-        for name in ("dither_amplitude", "dither_frequency", "highpass", "lowpass"):
-            v.positive(f"controller.{name}", getattr(self, name))
-        v.non_negative("controller.frequency_spread", self.frequency_spread)
+        from .controllers import get_controller
+
+        spec = get_controller(self.kind, where="controller.kind")
         v.one_of("controller.target_velocity", self.target_velocity, TARGET_VELOCITY)
         for name in ("k_at", "k_aa", "k", "delta_it", "delta_ij", "delta_ik"):
             v.positive(f"controller.{name}", getattr(self, name))
         v.non_negative("controller.k_ao", self.k_ao)
         v.positive_or_inf("controller.d_range", self.d_range)
         v.positive_or_inf("controller.r_obs", self.r_obs)
+        if self.options is None:
+            object.__setattr__(self, "options", spec.params())
+        elif not isinstance(self.options, spec.params):
+            from .errors import ParameterError
+
+            raise ParameterError(
+                f"`controller.options` of kind {self.kind!r} must be a "
+                f"{spec.params.__name__}, got {type(self.options).__name__}"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a flat table: the kind's options inline (as in a ``[controller]``
+        table of a scenario file)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "options"}
+        out.update(asdict(self.options))
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "") -> EscParams:
+        """Inverse of :meth:`to_dict`: the kind's own fields go to its options; a field of
+        another kind is refused with the kinds that have it."""
+        from .controllers import get_controller, owners_of
+        from .errors import ParameterError
+
+        data = dict(data)
+        kind = data.get("kind", "modified")
+        spec = get_controller(kind, where=f"{where}kind")
+        own = {f.name for f in fields(spec.params)}
+        common = {f.name for f in fields(cls)} - {"options"}
+        for key in data:
+            if key not in common and key not in own:
+                others = owners_of(key)
+                if others:
+                    raise ParameterError(
+                        f"`{where}{key}` is a parameter of controller kind "
+                        f"{', '.join(map(repr, others))}, not of {kind!r}; remove it or set "
+                        f"`{where}kind` to that kind"
+                    )
+                raise ParameterError(
+                    f"unknown field `{where}{key}`; expected one of: "
+                    f"{', '.join(sorted(common | own))}"
+                )
+        options = spec.params(**{k: data.pop(k) for k in list(data) if k in own})
+        return cls(**data, options=options)
+
+    def replace(self, **changes: Any):
+        """A copy with fields changed; a field of the kind's options may be named directly,
+        and a change of ``kind`` resets the options to the new kind's defaults."""
+        opt_names = {f.name for f in fields(self.options)}
+        opt = {k: changes.pop(k) for k in list(changes) if k in opt_names}
+        if "kind" in changes and changes["kind"] != self.kind and "options" not in changes:
+            changes["options"] = None
+        new = replace(self, **changes)
+        return replace(new, options=replace(new.options, **opt)) if opt else new
 
     @classmethod
     def table_iv(cls, kind: str = "modified") -> EscParams:
@@ -287,92 +312,97 @@ class SimulationParams(_Params):
         return int(round(self.duration / self.dt))
 
 
+# ---------------------------------------------------------------- packed rows
+
+
+def _float_fields(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls) if f.type in ("float", float))
+
+
+#: Rows derived from the fields (the kernels read them by these names): the robot, the
+#: autopilot, the controller's potentials and the simulation settings, then derived rows.
+_DERIVED = (
+    "inv_mass",  # 1 / m
+    "inv_inertia",  # 1 / (I_c + m a^2), the angular inertia of eq. (4)
+    "inv_wheel_radius",  # 1 / R_a
+    "inv_half_width",  # 1 / L
+    "d_range2",  # squared range of K_ij^mod (inf for kinds that ignore it)
+    "r_obs2",  # squared range of K_ik^obs
+    "contact2",  # squared contact distance of two robots, (2 body_radius)^2
+    "alloc_balanced",  # 1 for the balanced allocation rule (mesc.allocation), else 0
+    "alloc_period",  # its re-allocation period (s)
+)
+ROW_NAMES = (
+    *_float_fields(RobotParams),
+    *_float_fields(AutopilotParams),
+    *(n for n in _float_fields(EscParams)),
+    *_float_fields(SimulationParams),
+    *_DERIVED,
+)
+#: Row index of every packed parameter, by name (compile-time constants in the kernels).
+ROW = namedtuple("Rows", ROW_NAMES)(*range(len(ROW_NAMES)))
+N_ROWS = len(ROW_NAMES)
+
+
 def pack(
-    robot: RobotParams, autopilot: AutopilotParams, esc: EscParams, sim: SimulationParams
+    robot: RobotParams,
+    autopilot: AutopilotParams,
+    esc: EscParams,
+    sim: SimulationParams,
+    *,
+    ignores_range: bool = False,
+    balanced: bool = False,
+    alloc_period: float = math.inf,
 ) -> np.ndarray:
-    """Flatten one game's parameters into the kernel vector, shape ``(N_PARAMS,)``."""
-    p = np.empty(N_PARAMS)
-    p[P_MASS] = robot.mass
-    p[P_A] = robot.axle_offset
-    p[P_INERTIA] = robot.inertia
-    p[P_WHEEL_R] = robot.wheel_radius
-    p[P_HALF_W] = robot.half_width
-    p[P_BODY_R] = robot.body_radius
-    p[P_VMAX] = robot.speed_limit
-    p[P_WMAX] = robot.turn_rate_limit
-    p[P_K1] = autopilot.k1
-    p[P_K2] = autopilot.k2
-    p[P_K3] = autopilot.k3
-    p[P_K4] = autopilot.k4
-    p[P_KWAY] = autopilot.k_way
-    p[P_ESC_MOD] = 0.0 if esc.kind == "standard" else 1.0
-    p[P_ROBUST] = 1.0 if esc.kind == "robust" else 0.0
-    p[P_GATE_W] = esc.gate_width
-    p[P_ATT_LIM] = esc.attraction_limit
-    p[P_BAR_K] = esc.barrier_gain
-    p[P_BAR_R] = esc.barrier_range
-    p[P_SWIRL] = esc.swirl
-    p[P_CENTER] = esc.centering_gain
-    p[P_BAR_SOFT] = esc.barrier_softening
-    p[P_TIE] = esc.tie_speed
-    p[P_TRUE_ESC] = 1.0 if esc.kind == "true_esc" else 0.0
-    p[P_TE_AMP] = esc.dither_amplitude
-    p[P_TE_FREQ] = esc.dither_frequency
-    p[P_TE_SPREAD] = esc.frequency_spread
-    p[P_TE_HP] = esc.highpass
-    p[P_TE_LP] = esc.lowpass
-    p[P_KAT] = esc.k_at
-    p[P_KAA] = esc.k_aa
-    p[P_KAO] = esc.k_ao
-    p[P_DIT] = esc.delta_it
-    p[P_DIJ] = esc.delta_ij
-    p[P_DIK] = esc.delta_ik
-    p[P_KESC] = esc.k
-    # Squared ranges: the kernels compare squared distances (no square root per pair).
-    p[P_DRANGE] = esc.d_range**2 if esc.kind != "standard" else math.inf
-    p[P_ROBS] = esc.r_obs**2
-    p[P_DT] = sim.dt
-    p[P_DIV_SPEED] = sim.divergence_speed
-    p[P_MODEL_FULL] = 1.0 if sim.model == "full" else 0.0
-    p[P_TV_MEASURED] = 1.0 if esc.target_velocity == "measured" else 0.0
-    p[P_EULER] = 1.0 if sim.integrator == "euler" else 0.0
-    p[P_DIV_TURN] = sim.divergence_turn_rate
-    # allocation is a property of the scenario (mesc.allocation); Batch sets it
-    p[P_ALLOC_RULE] = 0.0
-    p[P_ALLOC_PERIOD] = math.inf
+    """One game's parameter column, shape ``(N_ROWS,)`` (see :data:`ROW`).
+
+    ``ignores_range``: the kind ignores ``d_range`` (the standard ESC), stored as an
+    infinite squared range.  ``balanced``, ``alloc_period``: the allocation rule.
+    """
+    p = np.empty(N_ROWS)
+    for obj in (robot, autopilot, esc, sim):
+        for name in _float_fields(type(obj)):
+            p[getattr(ROW, name)] = getattr(obj, name)
+    m, a = robot.mass, robot.axle_offset
+    p[ROW.inv_mass] = 1.0 / m
+    p[ROW.inv_inertia] = 1.0 / (robot.inertia + m * a * a)
+    p[ROW.inv_wheel_radius] = 1.0 / robot.wheel_radius
+    p[ROW.inv_half_width] = 1.0 / robot.half_width
+    # squared ranges: the stages compare squared distances (no square root per pair)
+    p[ROW.d_range2] = math.inf if ignores_range else esc.d_range**2
+    p[ROW.r_obs2] = esc.r_obs**2
+    p[ROW.contact2] = 4.0 * robot.body_radius**2
+    p[ROW.alloc_balanced] = 1.0 if balanced else 0.0
+    p[ROW.alloc_period] = alloc_period
     return p
 
 
-def unpack_esc(p: np.ndarray) -> EscParams:
-    """The :class:`EscParams` of a packed parameter vector (inverse of :func:`pack`)."""
-    modified = p[P_ESC_MOD] > 0.5
-    return EscParams(
-        kind=(
-            ("robust" if p[P_ROBUST] > 0.5 else "true_esc" if p[P_TRUE_ESC] > 0.5 else "modified")
-            if modified
-            else "standard"
-        ),
-        k_at=float(p[P_KAT]),
-        k_aa=float(p[P_KAA]),
-        k_ao=float(p[P_KAO]),
-        delta_it=float(p[P_DIT]),
-        delta_ij=float(p[P_DIJ]),
-        delta_ik=float(p[P_DIK]),
-        k=float(p[P_KESC]),
-        d_range=float(math.sqrt(p[P_DRANGE])) if modified else 7.2,
-        r_obs=float(math.sqrt(p[P_ROBS])),
-        target_velocity="measured" if p[P_TV_MEASURED] > 0.5 else "command",
-        gate_width=float(p[P_GATE_W]),
-        attraction_limit=float(p[P_ATT_LIM]),
-        barrier_gain=float(p[P_BAR_K]),
-        barrier_range=float(p[P_BAR_R]),
-        swirl=float(p[P_SWIRL]),
-        centering_gain=float(p[P_CENTER]),
-        barrier_softening=float(p[P_BAR_SOFT]),
-        tie_speed=float(p[P_TIE]),
-        dither_amplitude=float(p[P_TE_AMP]),
-        dither_frequency=float(p[P_TE_FREQ]),
-        frequency_spread=float(p[P_TE_SPREAD]),
-        highpass=float(p[P_TE_HP]),
-        lowpass=float(p[P_TE_LP]),
+def unpack(p: np.ndarray, kind: str = "modified", options: Any = None) -> dict[str, Any]:
+    """The dataclasses a column was packed from (inverse of :func:`pack`; the string
+    settings, which are not packed, take their defaults)."""
+    out = {}
+    for key, cls in (
+        ("robot", RobotParams),
+        ("autopilot", AutopilotParams),
+        ("simulation", SimulationParams),
+    ):
+        out[key] = cls(**{n: float(p[getattr(ROW, n)]) for n in _float_fields(cls)})
+    out["controller"] = EscParams(
+        kind=kind,
+        options=options,
+        **{n: float(p[getattr(ROW, n)]) for n in _float_fields(EscParams)},
     )
+    return out
+
+
+def field_rows(cls) -> tuple:
+    """Row indices of a parameter dataclass's float fields, as a named tuple (a controller
+    kind's own parameters are read by these names)."""
+    names = _float_fields(cls)
+    return namedtuple(f"{cls.__name__}Rows", names or ("_none",))(*range(max(len(names), 1)))
+
+
+def pack_fields(obj) -> np.ndarray:
+    """The float fields of a parameter dataclass as a column (see :func:`field_rows`)."""
+    names = _float_fields(type(obj))
+    return np.array([float(getattr(obj, n)) for n in names] or [0.0])

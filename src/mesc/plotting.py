@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .metrics import distance_series
-from .params import P_DIK, P_ROBS
+from .params import ROW
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -93,11 +93,11 @@ def plot_trajectories(
     for k in range(batch.obs_pos.shape[1]):
         c = batch.obs_pos[b, k]
         ax.add_patch(plt.Circle(c, batch.obs_radius[b, k], color="0.4", alpha=0.8))
-        ax.add_patch(plt.Circle(c, p[P_DIK], fill=False, ls="--", lw=0.6, color="0.5"))
-        ax.add_patch(plt.Circle(c, np.sqrt(p[P_ROBS]), fill=False, ls=":", lw=0.6, color="0.6"))
-        if np.any(batch.obs_vel[b, k]):
-            end = c + batch.obs_vel[b, k] * (result.t[-1] if t_max is None else t_max)
-            ax.plot([c[0], end[0]], [c[1], end[1]], color="0.5", lw=0.8)
+        ax.add_patch(plt.Circle(c, p[ROW.delta_ik], fill=False, ls="--", lw=0.6, color="0.5"))
+        ax.add_patch(plt.Circle(c, p[ROW.r_obs], fill=False, ls=":", lw=0.6, color="0.6"))
+        path = result.obstacles[b, keep, k]
+        if len(path) and np.any(path != path[0]):
+            ax.plot(path[:, 0], path[:, 1], color="0.5", lw=0.8)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for r in range(batch.n_robots):
         evader = r >= n_p
@@ -214,11 +214,11 @@ def animate_game(
     batch = result.batch
     n_p = batch.n_pursuers
     p = batch.params[b]
-    from .params import P_BODY_R, P_DRANGE
+    from .params import ROW
 
-    body = p[P_BODY_R]
-    d_range = float(np.sqrt(p[P_DRANGE])) if np.isfinite(p[P_DRANGE]) else None
-    r_obs = float(np.sqrt(p[P_ROBS]))
+    body = p[ROW.body_radius]
+    d_range = float(np.sqrt(p[ROW.d_range2])) if np.isfinite(p[ROW.d_range2]) else None
+    r_obs = float(p[ROW.r_obs])
     pos = result.state[b, :, :, :2]
     th = result.state[b, :, :, 2]
     dt_rec = float(result.t[1] - result.t[0])
@@ -268,7 +268,7 @@ def animate_game(
     def update(k: int):
         t = result.t[k]
         for kk, disc, rng in obs_patches:
-            c = batch.obs_pos[b, kk] + batch.obs_vel[b, kk] * t
+            c = result.obstacles[b, k, kk]
             disc.center = c
             rng.center = c
         for r in range(batch.n_robots):
@@ -299,3 +299,26 @@ def animate_game(
     if path is not None:
         anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
     return anim
+
+
+def game_figures(result: Result, b: int = 0) -> dict:
+    """Figures of game ``b`` (matplotlib figures keyed by name; nothing is shown)."""
+    sc = result.scenario(b)
+    if sc is not None and sc.kind == "autopilot":
+        return {
+            "path_vs_waypoint": plot_path_vs_waypoint(result, b=b),
+            "velocity_x": plot_velocity_tracking(result, "x", b=b),
+            "velocity_y": plot_velocity_tracking(result, "y", b=b),
+        }
+    figs = {
+        "trajectories": plot_trajectories(
+            result, b, title=f"{sc.name if sc else 'game'}: trajectories"
+        )
+    }
+    if result.batch.n_pursuers > 1:
+        figs["pursuer_pursuer"] = plot_distances(result, "pursuer_pursuer", b)
+    if result.batch.n_pursuers:
+        figs["pursuer_evader"] = plot_distances(result, "pursuer_evader", b)
+    if result.batch.obs_pos.shape[1] and result.batch.n_pursuers:
+        figs["nearest_obstacle"] = plot_distances(result, "nearest_obstacle", b)
+    return figs

@@ -88,28 +88,28 @@ def run_experiments(
             metrics["B"] = m
             if figures_dir is not None:
                 esc_b = results["modified"].batch.params[0]
-                from .params import P_DIJ, P_DIT
+                from .params import ROW
 
                 figs["B"] = [
                     _save(pl.plot_trajectories(results["standard"], title="Experiment B: standard ESC (first 80 s)", t_max=80), figures_dir, "fig08_B_standard_trajectories.png"),
                     _save(pl.plot_trajectories(results["modified"], title="Experiment B: modified ESC (first 80 s)", t_max=80), figures_dir, "fig09_B_modified_trajectories.png"),
-                    _save(pl.plot_distances(results["modified"], "pursuer_pursuer", reference=esc_b[P_DIJ], title="Experiment B (modified ESC): distance between pursuers"), figures_dir, "fig10_B_pursuer_pursuer.png"),
-                    _save(pl.plot_distances(results["modified"], "pursuer_evader", reference=esc_b[P_DIT], title="Experiment B (modified ESC): distance pursuer-evader"), figures_dir, "fig11_B_pursuer_evader.png"),
-                    _save(pl.plot_distances(results["standard"], "pursuer_pursuer", reference=esc_b[P_DIJ], title="Experiment B (standard ESC): distance between pursuers"), figures_dir, "fig10s_B_standard_pursuer_pursuer.png"),
-                    _save(pl.plot_distances(results["standard"], "pursuer_evader", reference=esc_b[P_DIT], title="Experiment B (standard ESC): distance pursuer-evader"), figures_dir, "fig11s_B_standard_pursuer_evader.png"),
+                    _save(pl.plot_distances(results["modified"], "pursuer_pursuer", reference=esc_b[ROW.delta_ij], title="Experiment B (modified ESC): distance between pursuers"), figures_dir, "fig10_B_pursuer_pursuer.png"),
+                    _save(pl.plot_distances(results["modified"], "pursuer_evader", reference=esc_b[ROW.delta_it], title="Experiment B (modified ESC): distance pursuer-evader"), figures_dir, "fig11_B_pursuer_evader.png"),
+                    _save(pl.plot_distances(results["standard"], "pursuer_pursuer", reference=esc_b[ROW.delta_ij], title="Experiment B (standard ESC): distance between pursuers"), figures_dir, "fig10s_B_standard_pursuer_pursuer.png"),
+                    _save(pl.plot_distances(results["standard"], "pursuer_evader", reference=esc_b[ROW.delta_it], title="Experiment B (standard ESC): distance pursuer-evader"), figures_dir, "fig11s_B_standard_pursuer_evader.png"),
                 ]  # fmt: skip
         elif name in ("C1", "C2"):
             m, res = run_c(int(name[1]), settings)
             metrics[name] = m
             if figures_dir is not None:
-                from .params import P_DIJ, P_DIT
+                from .params import ROW
 
                 fig_no = "12" if name == "C1" else "13"
                 p = res.batch.params[0]
                 figs[name] = [
                     _save(pl.plot_trajectories(res, title=f"Scenario {name[1]}: trajectories"), figures_dir, f"fig{fig_no}a_{name}_trajectories.png"),
-                    _save(pl.plot_distances(res, "pursuer_evader", reference=p[P_DIT], title=f"Scenario {name[1]}: distance pursuers-evader"), figures_dir, f"fig{fig_no}b_{name}_pursuer_evader.png"),
-                    _save(pl.plot_distances(res, "pursuer_pursuer", reference=p[P_DIJ], title=f"Scenario {name[1]}: distance between pursuers"), figures_dir, f"fig{fig_no}c_{name}_pursuer_pursuer.png"),
+                    _save(pl.plot_distances(res, "pursuer_evader", reference=p[ROW.delta_it], title=f"Scenario {name[1]}: distance pursuers-evader"), figures_dir, f"fig{fig_no}b_{name}_pursuer_evader.png"),
+                    _save(pl.plot_distances(res, "pursuer_pursuer", reference=p[ROW.delta_ij], title=f"Scenario {name[1]}: distance between pursuers"), figures_dir, f"fig{fig_no}c_{name}_pursuer_pursuer.png"),
                     _save(pl.plot_distances(res, "nearest_obstacle", title=f"Scenario {name[1]}: distance to the nearest obstacle"), figures_dir, f"fig{fig_no}d_{name}_nearest_obstacle.png"),
                 ]  # fmt: skip
         else:

@@ -33,29 +33,60 @@ speed limit like every command (stateless: the engine passes nothing new).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
+from . import _validate as v
 from ._jit import kernel
+from .controllers import ControllerKind, register_controller
 from .esc import attraction_repulsion
-from .params import (
-    P_ATT_LIM,
-    P_BAR_K,
-    P_BAR_R,
-    P_BAR_SOFT,
-    P_BODY_R,
-    P_CENTER,
-    P_DIJ,
-    P_DIK,
-    P_DIT,
-    P_DRANGE,
-    P_GATE_W,
-    P_KAA,
-    P_KAO,
-    P_KAT,
-    P_KESC,
-    P_ROBS,
-    P_SWIRL,
-    P_TIE,
-)  # fmt: skip
+from .params import ROW, field_rows
+from .stages import target_feedforward
+
+
+@dataclass(frozen=True)
+class RobustParams:
+    """Parameters of the robust MESC (``[controller]`` fields with ``kind = "robust"``).
+
+    Attributes
+    ----------
+    gate_width : float
+        Width of the smooth gates (m).
+    attraction_limit : float
+        Limit of the target attraction (m/s).
+    barrier_gain, barrier_range : float
+        Barrier gain (m^2/s) and range (m).
+    swirl : float
+        Tangential share of the obstacle push.
+    centering_gain : float
+        Stiffness of the spring ``centering_gain (d - delta_it)`` added to the target term
+        (1/s).
+    barrier_softening : float
+        Offset (m) added to the gap in the barrier ``1/(gap + barrier_softening)``.
+    tie_speed : float
+        Tangential command speed (m/s) over which the swirl's side blends.
+    """
+
+    gate_width: float = 2.0
+    attraction_limit: float = 2.5
+    barrier_gain: float = 1.0
+    barrier_range: float = 2.0
+    swirl: float = 0.6
+    centering_gain: float = 0.5
+    barrier_softening: float = 0.25
+    tie_speed: float = 0.2
+
+    def __post_init__(self) -> None:
+        for name in ("gate_width", "attraction_limit", "barrier_range"):
+            v.positive(f"controller.{name}", getattr(self, name))
+        v.non_negative("controller.barrier_gain", self.barrier_gain)
+        v.non_negative("controller.swirl", self.swirl)
+        v.non_negative("controller.centering_gain", self.centering_gain)
+        v.positive("controller.barrier_softening", self.barrier_softening)
+        v.positive("controller.tie_speed", self.tie_speed)
+
+
+#: Rows of the robust kind's parameters in ``W.KP``.
+KROW = field_rows(RobustParams)
 
 
 @kernel
@@ -83,30 +114,32 @@ def barrier(gap, reach, gain, soft):
 
 
 @kernel
-def robust_command(i, pos, n_pursuers, group, ti, vtx, vty, obs, obs_r, n_obs, p):
-    """Command (m/s, before the speed limit) of pursuer ``i`` under the robust MESC.
-
-    ``pos`` (R, >=2) robot positions (pursuers first, then evaders), ``ti`` the row of the
-    pursuer's target, ``group`` (P,) the evader each pursuer chases (pursuers of other groups
-    count as obstacles, as in :func:`mesc.esc.esc_gradient`), ``obs`` (K, >=2) obstacle centres
-    and ``obs_r`` their radii (m).
-    """
-    k = p[P_KESC]
-    body = p[P_BODY_R]
-    width = p[P_GATE_W]
-    breach = p[P_BAR_R]
-    bgain = p[P_BAR_K]
-    soft = p[P_BAR_SOFT]
-    xi = pos[i, 0]
-    yi = pos[i, 1]
+def robust_command(S, W, i, ln, vtx, vty):
+    """Command (m/s, before the speed limit) of pursuer ``i`` in lane ``ln`` under the
+    robust MESC (the module docstring), from the block's positions: robots ``S.x, S.y``
+    (pursuers first, then evaders), groups ``S.grp`` (pursuers of other groups count as
+    obstacles, as in :func:`mesc.esc.esc_gradient`), obstacles ``S.ox, S.oy`` with radii
+    ``W.orad``; ``(vtx, vty)`` the target's feed-forward."""
+    P = W.P
+    KP = W.KP
+    n_pursuers = S.grp.shape[0]
+    ti = n_pursuers + S.grp[i, ln]
+    k = P[ROW.k, ln]
+    body = P[ROW.body_radius, ln]
+    width = KP[KROW.gate_width, ln]
+    breach = KP[KROW.barrier_range, ln]
+    bgain = KP[KROW.barrier_gain, ln]
+    soft = KP[KROW.barrier_softening, ln]
+    xi = S.x[i, ln]
+    yi = S.y[i, ln]
     # 2. saturated attraction to the target
-    dx = xi - pos[ti, 0]
-    dy = yi - pos[ti, 1]
+    dx = xi - S.x[ti, ln]
+    dy = yi - S.y[ti, ln]
     d = math.sqrt(dx * dx + dy * dy)
-    h = attraction_repulsion(d, p[P_DIT])
+    h = attraction_repulsion(d, P[ROW.delta_it, ln])
     # faithful radial pull k K_at d (d - delta) plus the centring spring c (d - delta)
-    a = (k * p[P_KAT] * d + p[P_CENTER]) * h
-    lim = p[P_ATT_LIM]
+    a = (k * P[ROW.k_at, ln] * d + KP[KROW.centering_gain, ln]) * h
+    lim = KP[KROW.attraction_limit, ln]
     sat = 1.0 / math.sqrt(1.0 + a * a / (lim * lim))
     ux = vtx
     uy = vty
@@ -114,12 +147,13 @@ def robust_command(i, pos, n_pursuers, group, ti, vtx, vty, obs, obs_r, n_obs, p
         ux -= a * sat * dx / d
         uy -= a * sat * dy / d
     # 3. barrier against every other robot (pursuers and evaders)
-    n_r = pos.shape[0]
+    n_r = S.x.shape[0]
+    d_range2 = P[ROW.d_range2, ln]
     for j in range(n_r):
         if j == i:
             continue
-        dx = xi - pos[j, 0]
-        dy = yi - pos[j, 1]
+        dx = xi - S.x[j, ln]
+        dy = yi - S.y[j, ln]
         d = math.sqrt(dx * dx + dy * dy)
         if d > 0.0:
             push = barrier(d - 2.0 * body, breach, bgain, soft) / d
@@ -127,38 +161,34 @@ def robust_command(i, pos, n_pursuers, group, ti, vtx, vty, obs, obs_r, n_obs, p
             uy += push * dy
         # 1. smoothly gated pair term of eq. (30); other groups' pursuers as obstacles
         if j < n_pursuers:
-            if group[j] == group[i]:
-                w = (
-                    smooth_gate(d, math.sqrt(p[P_DRANGE]), width)
-                    if math.isfinite(p[P_DRANGE])
-                    else 1.0
-                )
-                g = k * p[P_KAA] * w * attraction_repulsion(d, p[P_DIJ])
+            if S.grp[j, ln] == S.grp[i, ln]:
+                w = smooth_gate(d, math.sqrt(d_range2), width) if math.isfinite(d_range2) else 1.0
+                g = k * P[ROW.k_aa, ln] * w * attraction_repulsion(d, P[ROW.delta_ij, ln])
             else:
-                w = smooth_gate(d, math.sqrt(p[P_ROBS]), width)
-                g = k * p[P_KAO] * w * attraction_repulsion(d, p[P_DIK])
+                w = smooth_gate(d, math.sqrt(P[ROW.r_obs2, ln]), width)
+                g = k * P[ROW.k_ao, ln] * w * attraction_repulsion(d, P[ROW.delta_ik, ln])
             if w > 0.0:
                 ux -= g * dx
                 uy -= g * dy
     # obstacles: the gated term of eq. (31) cancels only the approach (up to its size),
     # the barrier pushes out; their sum P is then turned, by the swirl, to one common side
-    r_obs = math.sqrt(p[P_ROBS])
+    r_obs = math.sqrt(P[ROW.r_obs2, ln])
     u0x = ux
     u0y = uy
     px = 0.0
     py = 0.0
-    for o in range(n_obs):
-        dx = xi - obs[o, 0]
-        dy = yi - obs[o, 1]
+    for o in range(S.ox.shape[0]):
+        dx = xi - S.ox[o, ln]
+        dy = yi - S.oy[o, ln]
         d = math.sqrt(dx * dx + dy * dy)
         if d <= 0.0:
             continue
         nx = dx / d
         ny = dy / d
-        push = barrier(d - obs_r[o] - body, breach, bgain, soft)
+        push = barrier(d - W.orad[o, ln] - body, breach, bgain, soft)
         w = smooth_gate(d, r_obs, width)
         if w > 0.0:
-            rep = max(-k * p[P_KAO] * w * d * attraction_repulsion(d, p[P_DIK]), 0.0)
+            rep = max(-k * P[ROW.k_ao, ln] * w * d * attraction_repulsion(d, P[ROW.delta_ik, ln]), 0.0)
             push += min(rep, max(-(ux * nx + uy * ny), 0.0))
         ux += push * nx
         uy += push * ny
@@ -168,8 +198,28 @@ def robust_command(i, pos, n_pursuers, group, ti, vtx, vty, obs, obs_r, n_obs, p
     if pn > 0.0:
         # the side of P that the command leans to (counter-clockwise on a tie), smoothly
         ct = (u0y * px - u0x * py) / pn
-        side = min(max(1.0 + 2.0 * ct / p[P_TIE], -1.0), 1.0)
-        sw = p[P_SWIRL] * side
+        side = min(max(1.0 + 2.0 * ct / KP[KROW.tie_speed, ln], -1.0), 1.0)
+        sw = KP[KROW.swirl, ln] * side
         ux -= sw * py
         uy += sw * px
     return ux, uy
+
+
+@kernel
+def robust_stage(S, W, n_p, n_e, k, t, full, measured):
+    """The controller stage of the kind ``robust`` (contract in :mod:`mesc.controllers`)."""
+    for i in range(n_p):
+        for ln in range(S.x.shape[1]):
+            vtx, vty = target_feedforward(S, W, i, ln, measured, full)
+            S.ux[i, ln], S.uy[i, ln] = robust_command(S, W, i, ln, vtx, vty)
+
+
+register_controller(
+    ControllerKind(
+        "robust",
+        RobustParams,
+        robust_stage,
+        summary="robust MESC: smooth gates, saturated attraction, bounded barriers, swirl",
+        reference="mesc (beyond the paper); docs/extensions.md",
+    )
+)

@@ -64,19 +64,23 @@ def run_to_folder(
     game = sc.realize(seed)
     say(f"running {describe(game)}")
     result = simulate(game)
-    metrics = result.metrics()
+    from .experiments import result_metrics
+    from .plotting import animate_game, game_figures
+    from .trajectory import to_dataset
+
+    metrics = result_metrics(result)
     with atomic_folder(out) as tmp:
         (tmp / "metrics.json").write_text(
             json.dumps(_jsonable(metrics), indent=2, allow_nan=False) + "\n"
         )
         (tmp / "scenario.toml").write_text(dumps(game))
         say("writing trajectory.nc")
-        save_dataset(result.to_dataset(), tmp / "trajectory.nc")
-        for name, fig in result.plot().items():
+        save_dataset(to_dataset(result, 0, game, metrics), tmp / "trajectory.nc")
+        for name, fig in game_figures(result).items():
             fig.savefig(tmp / f"{name}.png", dpi=110)
             plt.close(fig)
         if animate:
             say("rendering animation.gif")
-            anim = result.animate(str(tmp / "animation.gif"))
+            anim = animate_game(result, str(tmp / "animation.gif"))
             plt.close(anim._fig)
     return metrics

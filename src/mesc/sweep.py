@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .errors import MescError, ParameterError, ScenarioError
-from .params import P_DIJ, P_DIT
+from .params import ROW
 from .scenario_file import dumps, loads
 from .world import Batch, Scenario
 
@@ -241,8 +241,8 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     for i in range(n_p):
         ev = pos[np.arange(len(rows)), n_p + tgt[:, i]]
         cols[f"final_pe_{i}_m"] = np.linalg.norm(pos[:, i] - ev, axis=1)
-    dij = res.batch.params[:, P_DIJ]
-    dit = res.batch.params[:, P_DIT]
+    dij = res.batch.params[:, ROW.delta_ij]
+    dit = res.batch.params[:, ROW.delta_it]
     if pairs:  # pairs of the same group only (with one evader: every pair)
         pp = np.stack([cols[f"final_pp_{i}{j}_m"] for i, j in pairs], axis=1)
         same = np.stack([tgt[:, i] == tgt[:, j] for i, j in pairs], axis=1)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import P_KWAY
+from .params import ROW
 
 _ROBOT_VARS = {
     "x": ("m", "x position of the centre C (earth frame)"),
@@ -92,7 +92,7 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
         )
     k = batch.obs_pos.shape[1]
     if k:
-        obs = batch.obs_pos[b][None] + result.t[:, None, None] * batch.obs_vel[b][None]
+        obs = result.obstacles[b]
         ds["obstacle_x"] = (
             ("time", "obstacle"),
             obs[..., 0],
@@ -115,7 +115,7 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
             "mesc_version": __version__,
             "model": batch.simulation.model,
             "dt_s": batch.simulation.dt,
-            "k_way": float(batch.params[b, P_KWAY]),
+            "k_way": float(batch.params[b, ROW.k_way]),
             "status": int(result.status[b]),
         }
     )

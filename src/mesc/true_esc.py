@@ -32,30 +32,51 @@ quadratic in ``tests/test_true_esc.py``).  Every command is clipped to the speed
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from . import _validate as v
 from ._jit import kernel
-from .params import (
-    P_DIJ,
-    P_DIK,
-    P_DIT,
-    P_DRANGE,
-    P_DT,
-    P_KAA,
-    P_KAO,
-    P_KAT,
-    P_KESC,
-    P_ROBS,
-    P_TE_AMP,
-    P_TE_FREQ,
-    P_TE_HP,
-    P_TE_LP,
-    P_TE_SPREAD,
-)  # fmt: skip
+from .controllers import ControllerKind, register_controller
+from .params import ROW, field_rows
+from .stages import target_feedforward
+
+
+@dataclass(frozen=True)
+class TrueEscParams:
+    """Parameters of the perturbation-based ESC (``[controller]`` fields with
+    ``kind = "true_esc"``).
+
+    Attributes
+    ----------
+    dither_amplitude : float
+        Dither radius ``a`` (m).
+    dither_frequency : float
+        Base dither frequency (rad/s).
+    frequency_spread : float
+        Per-pursuer frequency increment (fraction).
+    highpass, lowpass : float
+        High- and low-pass cut-offs (rad/s).
+    """
+
+    dither_amplitude: float = 0.5
+    dither_frequency: float = 1.0
+    frequency_spread: float = 0.15
+    highpass: float = 0.5
+    lowpass: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("dither_amplitude", "dither_frequency", "highpass", "lowpass"):
+            v.positive(f"controller.{name}", getattr(self, name))
+        v.non_negative("controller.frequency_spread", self.frequency_spread)
+
+
+#: Rows of the true ESC's parameters in ``W.KP``.
+KROW = field_rows(TrueEscParams)
 
 #: Columns of the per-pursuer filter state ``z``: high-pass states of ``J`` and of the
-#: position, demodulated signal, perturbation power (xx, xy, yy).
+#: position, demodulated signal, perturbation power (xx, xy, yy), the moving frame's offset.
 Z_ETA, Z_EX, Z_EY, Z_CX, Z_CY, Z_PXX, Z_PXY, Z_PYY, Z_SX, Z_SY = range(10)
 N_Z = 10
 
@@ -68,106 +89,136 @@ def frozen_potential(d2, reach2, delta):
 
 
 @kernel
-def measured_potential(i, pos, n_pursuers, group, ti, obs, n_obs, p):
-    """``J_i``: the scalar a pursuer measures (step 1 of the module docstring).
-
-    ``pos`` (R, >=2) robot positions, ``group`` (P,) evader index per pursuer, ``ti`` the
-    row of pursuer ``i``'s target, ``obs`` (K, >=2) obstacle centres (m).
-    """
-    xi = pos[i, 0]
-    yi = pos[i, 1]
-    dx = xi - pos[ti, 0]
-    dy = yi - pos[ti, 1]
-    j_val = p[P_KAT] * frozen_potential(dx * dx + dy * dy, math.inf, p[P_DIT])
+def measured_potential(S, W, i, ln):
+    """``J_i``: the scalar pursuer ``i`` of lane ``ln`` measures (step 1 of the module
+    docstring), from the block's positions (robots ``S.x, S.y``, groups ``S.grp``,
+    obstacles ``S.ox, S.oy``)."""
+    P = W.P
+    n_pursuers = S.grp.shape[0]
+    ti = n_pursuers + S.grp[i, ln]
+    xi = S.x[i, ln]
+    yi = S.y[i, ln]
+    dx = xi - S.x[ti, ln]
+    dy = yi - S.y[ti, ln]
+    j_val = P[ROW.k_at, ln] * frozen_potential(dx * dx + dy * dy, math.inf, P[ROW.delta_it, ln])
     for j in range(n_pursuers):
         if j == i:
             continue
-        dx = xi - pos[j, 0]
-        dy = yi - pos[j, 1]
+        dx = xi - S.x[j, ln]
+        dy = yi - S.y[j, ln]
         d2 = dx * dx + dy * dy
-        if group[j] == group[i]:
-            j_val += p[P_KAA] * frozen_potential(d2, p[P_DRANGE], p[P_DIJ])
+        if S.grp[j, ln] == S.grp[i, ln]:
+            j_val += P[ROW.k_aa, ln] * frozen_potential(d2, P[ROW.d_range2, ln], P[ROW.delta_ij, ln])
         else:
-            j_val += p[P_KAO] * frozen_potential(d2, p[P_ROBS], p[P_DIK])
-    for k in range(n_obs):
-        dx = xi - obs[k, 0]
-        dy = yi - obs[k, 1]
-        j_val += p[P_KAO] * frozen_potential(dx * dx + dy * dy, p[P_ROBS], p[P_DIK])
+            j_val += P[ROW.k_ao, ln] * frozen_potential(d2, P[ROW.r_obs2, ln], P[ROW.delta_ik, ln])
+    for o in range(S.ox.shape[0]):
+        dx = xi - S.ox[o, ln]
+        dy = yi - S.oy[o, ln]
+        j_val += P[ROW.k_ao, ln] * frozen_potential(
+            dx * dx + dy * dy, P[ROW.r_obs2, ln], P[ROW.delta_ik, ln]
+        )
     return j_val
 
 
 @kernel
-def dither_frequency(i, p):
+def dither_frequency(i, freq, spread):
     """``w_i`` (rad/s) of pursuer ``i``."""
-    return p[P_TE_FREQ] * (1.0 + p[P_TE_SPREAD] * i)
+    return freq * (1.0 + spread * i)
 
 
 @kernel
-def esc_estimate(i, t, j_val, x, y, z, first, p):
-    """Steps 2-4: update pursuer ``i``'s row of ``z`` (P, N_Z) with the measurement ``j_val``
-    of its potential and of its own position ``(x, y)`` (m) at time ``t`` (s); ``first``
-    starts the high-pass filters at the measurement.  Returns the gradient estimate."""
-    dt = p[P_DT]
-    a_hp = dt * p[P_TE_HP]
-    a_lp = dt * p[P_TE_LP]
+def esc_estimate(z, i, ln, j_val, x, y, first, dt, amp, hp, lp):
+    """Steps 2-4: update pursuer ``i``'s filter state ``z[i, :, ln]`` with the measurement
+    ``j_val`` of its potential and of its own position ``(x, y)`` (m); ``first`` starts the
+    high-pass filters at the measurement.  Returns the gradient estimate."""
+    a_hp = dt * hp
+    a_lp = dt * lp
     if first:
-        z[i, Z_ETA] = j_val
-        z[i, Z_EX] = x
-        z[i, Z_EY] = y
-    hj = j_val - z[i, Z_ETA]
-    hx = x - z[i, Z_EX]
-    hy = y - z[i, Z_EY]
-    z[i, Z_ETA] += a_hp * hj
-    z[i, Z_EX] += a_hp * hx
-    z[i, Z_EY] += a_hp * hy
+        z[i, Z_ETA, ln] = j_val
+        z[i, Z_EX, ln] = x
+        z[i, Z_EY, ln] = y
+    hj = j_val - z[i, Z_ETA, ln]
+    hx = x - z[i, Z_EX, ln]
+    hy = y - z[i, Z_EY, ln]
+    z[i, Z_ETA, ln] += a_hp * hj
+    z[i, Z_EX, ln] += a_hp * hx
+    z[i, Z_EY, ln] += a_hp * hy
     # demodulation by the measured perturbation, and its power (low-passed)
-    z[i, Z_CX] += a_lp * (hj * hx - z[i, Z_CX])
-    z[i, Z_CY] += a_lp * (hj * hy - z[i, Z_CY])
-    z[i, Z_PXX] += a_lp * (hx * hx - z[i, Z_PXX])
-    z[i, Z_PXY] += a_lp * (hx * hy - z[i, Z_PXY])
-    z[i, Z_PYY] += a_lp * (hy * hy - z[i, Z_PYY])
-    reg = 1e-3 * p[P_TE_AMP] * p[P_TE_AMP]  # keeps the 2x2 solve defined before excitation
-    pxx = z[i, Z_PXX] + reg
-    pyy = z[i, Z_PYY] + reg
-    pxy = z[i, Z_PXY]
+    z[i, Z_CX, ln] += a_lp * (hj * hx - z[i, Z_CX, ln])
+    z[i, Z_CY, ln] += a_lp * (hj * hy - z[i, Z_CY, ln])
+    z[i, Z_PXX, ln] += a_lp * (hx * hx - z[i, Z_PXX, ln])
+    z[i, Z_PXY, ln] += a_lp * (hx * hy - z[i, Z_PXY, ln])
+    z[i, Z_PYY, ln] += a_lp * (hy * hy - z[i, Z_PYY, ln])
+    reg = 1e-3 * amp * amp  # keeps the 2x2 solve defined before excitation
+    pxx = z[i, Z_PXX, ln] + reg
+    pyy = z[i, Z_PYY, ln] + reg
+    pxy = z[i, Z_PXY, ln]
     det = pxx * pyy - pxy * pxy
-    gx = (pyy * z[i, Z_CX] - pxy * z[i, Z_CY]) / det
-    gy = (pxx * z[i, Z_CY] - pxy * z[i, Z_CX]) / det
+    gx = (pyy * z[i, Z_CX, ln] - pxy * z[i, Z_CY, ln]) / det
+    gy = (pxx * z[i, Z_CY, ln] - pxy * z[i, Z_CX, ln]) / det
     return gx, gy
 
 
 @kernel
-def true_esc_command(i, t, j_val, x, y, z, first, vtx, vty, p):
-    """Step 5: the command (m/s, before the speed limit) of pursuer ``i`` at ``(x, y)``.
+def true_esc_stage(S, W, n_p, n_e, k, t, full, measured):
+    """The controller stage of the kind ``true_esc`` (contract in :mod:`mesc.controllers`):
+    measure, estimate (step 5 of the module docstring) and command, for every pursuer.
 
     The position is measured relative to the integral of the feed-forward ``x_t_dot``
     (the frame moving with the target), where the potential is static.
     """
-    if first:
-        z[i, Z_SX] = 0.0
-        z[i, Z_SY] = 0.0
-    gx, gy = esc_estimate(i, t, j_val, x - z[i, Z_SX], y - z[i, Z_SY], z, first, p)
-    z[i, Z_SX] += p[P_DT] * vtx
-    z[i, Z_SY] += p[P_DT] * vty
-    w = dither_frequency(i, p)
-    aw = p[P_TE_AMP] * w
-    k = p[P_KESC]
-    return vtx - k * gx + aw * math.cos(w * t), vty - k * gy - aw * math.sin(w * t)
+    P = W.P
+    KP = W.KP
+    z = S.z
+    first = k == 0
+    for i in range(n_p):
+        for ln in range(S.x.shape[1]):
+            vtx, vty = target_feedforward(S, W, i, ln, measured, full)
+            j_val = measured_potential(S, W, i, ln)
+            if first:
+                z[i, Z_SX, ln] = 0.0
+                z[i, Z_SY, ln] = 0.0
+            dt = P[ROW.dt, ln]
+            amp = KP[KROW.dither_amplitude, ln]
+            gx, gy = esc_estimate(
+                z, i, ln, j_val, S.x[i, ln] - z[i, Z_SX, ln], S.y[i, ln] - z[i, Z_SY, ln], first,
+                dt, amp, KP[KROW.highpass, ln], KP[KROW.lowpass, ln],
+            )  # fmt: skip
+            z[i, Z_SX, ln] += dt * vtx
+            z[i, Z_SY, ln] += dt * vty
+            w = dither_frequency(i, KP[KROW.dither_frequency, ln], KP[KROW.frequency_spread, ln])
+            aw = amp * w
+            kk = P[ROW.k, ln]
+            S.ux[i, ln] = vtx - kk * gx + aw * math.cos(w * t)
+            S.uy[i, ln] = vty - kk * gy - aw * math.sin(w * t)
+
+
+register_controller(
+    ControllerKind(
+        "true_esc",
+        TrueEscParams,
+        true_esc_stage,
+        state_size=N_Z,
+        summary="perturbation-based (model-free) extremum seeking on the measured potential",
+        reference="Krstic and Wang (2000), Automatica 36(4); Ariyur and Krstic (2003)",
+    )
+)
 
 
 def seek_static(
     potential,
     x0,
-    params,
+    params: TrueEscParams,
     *,
     duration: float,
+    dt: float = 0.005,
     gain: float = 1.0,
     index: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Run the estimator on a single-integrator point ``x' = u`` and a static ``potential``.
 
     A minimal closed loop for studying the estimator without robots (and its test):
-    ``u = -gain g_hat + dither velocity``, sampled every ``params.simulation.dt``.
+    ``u = -gain g_hat + dither velocity``, sampled every ``dt``.
 
     Parameters
     ----------
@@ -175,10 +226,10 @@ def seek_static(
         ``J(x)`` of a position ``(2,)`` (m) -> float.
     x0 : array_like, shape (2,)
         Start (m).
-    params : ndarray, shape (N_PARAMS,)
-        Packed parameters (:func:`mesc.params.pack`) holding the ``true_esc`` settings.
-    duration : float
-        Time (s).
+    params : TrueEscParams
+        The estimator's settings.
+    duration, dt : float
+        Time and sampling time (s).
     gain : float
         Descent gain ``k`` (1/s per unit gradient).
     index : int
@@ -189,18 +240,19 @@ def seek_static(
     (positions, estimates) : ndarray, shape (T + 1, 2) each
         Centre of the dither circle (the position minus the dither offset) and ``g_hat``.
     """
-    p = np.asarray(params, dtype=float)
-    dt = float(p[P_DT])
     n = int(round(duration / dt))
-    w = float(p[P_TE_FREQ] * (1.0 + p[P_TE_SPREAD] * index))
-    amp = float(p[P_TE_AMP])
-    z = np.zeros((index + 1, N_Z))
+    w = float(params.dither_frequency * (1.0 + params.frequency_spread * index))
+    amp = float(params.dither_amplitude)
+    z = np.zeros((index + 1, N_Z, 1))
     x = np.asarray(x0, dtype=float) + amp * np.array([0.0, 1.0])  # on the dither circle
     centres = np.empty((n + 1, 2))
     est = np.empty((n + 1, 2))
     for k in range(n + 1):
         t = k * dt
-        gx, gy = esc_estimate(index, t, float(potential(x)), x[0], x[1], z, k == 0, p)
+        gx, gy = esc_estimate(
+            z, index, 0, float(potential(x)), x[0], x[1], k == 0, dt, amp, params.highpass,
+            params.lowpass,
+        )  # fmt: skip
         centres[k] = x - amp * np.array([math.sin(w * t), math.cos(w * t)])
         est[k] = gx, gy
         u = np.array(

@@ -11,17 +11,18 @@ array                   shape                 meaning
 ``target``              ``(B, P)`` int        evader index each pursuer chases at t = 0
                                               (``allocation`` may change it, see
                                               :mod:`mesc.allocation`)
-``evader_kind``         ``(B, E)`` int        0 schedule, 1 waypoints, 2 flee
-                                              (:mod:`mesc.evaders`)
-``evader_par``          ``(B, E, 3)``         strategy parameters
-``waypoints``           ``(B, E, W, 2)``      waypoints (m); ``waypoints_n`` in use
-``sched_t``             ``(B, E, S)``         segment start times (s), ascending
-``sched_v``             ``(B, E, S, 2)``      segment velocities (m/s)
-``sched_n``             ``(B, E)`` int        segments in use
+``params``              ``(B, N_ROWS)``       packed parameters (:data:`mesc.params.ROW`)
+``kparams``             ``(B, NK)``           the controller kind's own parameters
+``kinds``               ``B`` str             controller kind of each game
+``mkind``               ``(B, M)`` int        motion strategy of each mover (evaders, then
+                                              obstacles; 0 schedule, :mod:`mesc.evaders`)
+``mpar``                ``(B, M, 3)``         strategy parameters
+``mwps``                ``(B, M, W, 2)``      waypoints (m); ``mwps_n`` in use
+``sched_t``             ``(B, M, S)``         schedule segment start times (s), ascending
+``sched_v``             ``(B, M, S, 2)``      segment velocities (m/s)
+``sched_n``             ``(B, M)`` int        segments in use
 ``obs_pos``             ``(B, K, 2)``         obstacle centres at t = 0 (m)
-``obs_vel``             ``(B, K, 2)``         obstacle velocities (m/s); 0 = static
 ``obs_radius``          ``(B, K)``            obstacle radii (m)
-``params``              ``(B, N_PARAMS)``     packed parameters per game
 ======================  ====================  ==========================================
 """
 
@@ -34,69 +35,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .allocation import Allocation
+from .evaders import Schedule, _real, _vec2, strategy_of
 from .errors import ScenarioError
-from .params import (
-    P_ALLOC_PERIOD,
-    P_ALLOC_RULE,
-    AutopilotParams,
-    EscParams,
-    RobotParams,
-    SimulationParams,
-    pack,
-)
-
-
-def _vec2(name: str, value) -> tuple[float, float]:
-    if type(value) is tuple and len(value) == 2:  # the common case, without NumPy (sweeps)
-        x, y = value
-        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
-            return value
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"`{name}` must be two finite numbers [x, y], got {value!r}")
-    return float(arr[0]), float(arr[1])
-
-
-def _real(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"`{name}` must be a finite number, got {value!r}")
-    return float(value)
-
-
-@dataclass(frozen=True)
-class Schedule:
-    """Piecewise-constant velocity: ``velocities[k]`` from ``times[k]`` on (s, m/s).
-
-    ``times[0]`` must be 0; the last velocity holds until the end of the game.
-    """
-
-    times: tuple[float, ...]
-    velocities: tuple[tuple[float, float], ...]
-
-    def __post_init__(self) -> None:
-        times = tuple(_real(f"times[{k}]", t) for k, t in enumerate(self.times))
-        vels = tuple(_vec2(f"velocities[{k}]", v) for k, v in enumerate(self.velocities))
-        if not times or len(times) != len(vels):
-            raise ScenarioError(
-                f"`schedule` needs as many times as velocities (at least one), got "
-                f"{len(times)} times and {len(vels)} velocities"
-            )
-        if times[0] != 0.0:
-            raise ScenarioError(f"`schedule.times[0]` must be 0, got {times[0]!r}")
-        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
-            raise ScenarioError(f"`schedule.times` must be strictly increasing, got {list(times)}")
-        object.__setattr__(self, "times", times)
-        object.__setattr__(self, "velocities", vels)
-
-    @classmethod
-    def constant(cls, velocity) -> Schedule:
-        """A straight line at constant ``velocity`` (m/s)."""
-        return cls((0.0,), (tuple(velocity),))
-
-    def at(self, t: float) -> tuple[float, float]:
-        """Velocity (m/s) in force at time ``t`` (s)."""
-        k = int(np.searchsorted(np.asarray(self.times), t, side="right")) - 1
-        return self.velocities[max(k, 0)]
+from .params import AutopilotParams, EscParams, RobotParams, SimulationParams, pack, pack_fields
 
 
 @dataclass(frozen=True)
@@ -133,22 +74,18 @@ class Evader:
     strategy: object | None = None
 
     def __post_init__(self) -> None:
-        from .evaders import Flee, RandomWalk, Waypoints
+        from .evaders import Waypoints
 
         object.__setattr__(self, "position", _vec2("position", self.position))
-        if self.strategy is not None and not isinstance(
-            self.strategy, (Waypoints, Flee, RandomWalk)
+        strategy = strategy_of(self.strategy)
+        if (
+            strategy is not None
+            and not strategy.uses_motion
+            and self.motion != Schedule.constant((0.0, 0.0))
         ):
             raise ScenarioError(
-                f"`strategy` must be Waypoints, Flee or RandomWalk, got {self.strategy!r}"
-            )
-        if isinstance(self.strategy, (Waypoints, RandomWalk)) and self.motion != Schedule.constant(
-            (0.0, 0.0)
-        ):
-            kind = "waypoints" if isinstance(self.strategy, Waypoints) else "random_walk"
-            raise ScenarioError(
-                f"`motion` is not used by a {kind} evader (its strategy sets the velocity); "
-                f"leave it out, got {self.motion!r}"
+                f"`motion` is not used by a {strategy.name} evader (its strategy sets the "
+                f"velocity); leave it out, got {self.motion!r}"
             )
         if self.heading is None:
             vx, vy = self.motion.velocities[0]
@@ -162,19 +99,44 @@ class Evader:
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A disc obstacle: centre (m), radius (m), constant velocity (m/s; zero = static)."""
+    """A disc obstacle: centre at t = 0 (m), radius (m), and how it moves.
+
+    It moves like an evader (the same registry, :mod:`mesc.evaders`), without dynamics: a
+    ``motion`` schedule (``velocity`` is the constant one, zero = static), or a
+    ``strategy`` (waypoints, flee, random walk...) whose velocity it follows exactly.
+    """
 
     position: tuple[float, float]
     radius: float = 1.0
     velocity: tuple[float, float] = (0.0, 0.0)
+    motion: Schedule | None = None
+    strategy: object | None = None
 
     def __post_init__(self) -> None:
+
         object.__setattr__(self, "position", _vec2("position", self.position))
         object.__setattr__(self, "velocity", _vec2("velocity", self.velocity))
         r = _real("radius", self.radius)
         if r <= 0:
             raise ScenarioError(f"`radius` must be positive, got {self.radius!r}")
         object.__setattr__(self, "radius", r)
+        if self.motion is None:
+            object.__setattr__(self, "motion", Schedule.constant(self.velocity))
+        elif self.velocity != (0.0, 0.0):
+            raise ScenarioError(
+                f"an obstacle takes `velocity` or `motion`, not both, got {self.velocity!r} "
+                f"and {self.motion!r}"
+            )
+        strategy = strategy_of(self.strategy)
+        if (
+            strategy is not None
+            and not strategy.uses_motion
+            and self.motion != Schedule.constant((0.0, 0.0))
+        ):
+            raise ScenarioError(
+                f"`motion` is not used by a {strategy.name} obstacle (its strategy sets the "
+                f"velocity); leave it out, got {self.motion!r}"
+            )
 
 
 def _box(name: str, value) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -294,7 +256,6 @@ class Scenario:
     allocation: Allocation = field(default_factory=Allocation)
 
     def __post_init__(self) -> None:
-        from .evaders import RandomWalk
 
         object.__setattr__(self, "pursuers", tuple(self.pursuers))
         object.__setattr__(self, "evaders", tuple(self.evaders))
@@ -325,7 +286,10 @@ class Scenario:
                 raise ScenarioError(
                     f"`random.pursuers` must index the {len(self.pursuers)} listed pursuers, got {bad[0]}"
                 )
-        elif not any(isinstance(e.strategy, RandomWalk) for e in self.evaders):
+        elif not any(
+            strategy_of(e.strategy) is not None and strategy_of(e.strategy).realize is not None
+            for e in self.evaders
+        ):
             self._check_overlaps()  # a random walk is drawn when realized; checked then
 
     def _check_overlaps(self) -> None:
@@ -373,24 +337,34 @@ class Scenario:
         too. A scenario with nothing to draw is returned unchanged. The same seed always
         gives the same game.
         """
-        from .evaders import RandomWalk
 
-        walkers = [j for j, e in enumerate(self.evaders) if isinstance(e.strategy, RandomWalk)]
-        if self.random is None and not walkers:
+        def drawn(mover) -> bool:
+            st = strategy_of(mover.strategy)
+            return st is not None and st.realize is not None
+
+        walkers = [j for j, e in enumerate(self.evaders) if drawn(e)]
+        walking = [k for k, o in enumerate(self.obstacles) if drawn(o)]
+        if self.random is None and not walkers and not walking:
             return self
         seed = self.seed if seed is None else seed
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ScenarioError(f"`seed` must be a non-negative integer, got {seed!r}")
         rng = np.random.default_rng(int(seed))
         evaders = list(self.evaders)
-        if walkers:
+        listed = list(self.obstacles)
+        if walkers or walking:
             walk_rng = np.random.default_rng([int(seed), 2])  # a stream apart from the positions
+            dur = self.simulation.duration
             for j in walkers:
                 e = evaders[j]
-                motion = e.strategy.schedule(e.heading, self.simulation.duration, walk_rng)
+                motion = strategy_of(e.strategy).realize(e.strategy, e.heading, dur, walk_rng)
                 evaders[j] = Evader(e.position, motion, e.heading, e.speed, None)
+            for k in walking:
+                o = listed[k]
+                motion = strategy_of(o.strategy).realize(o.strategy, 0.0, dur, walk_rng)
+                listed[k] = Obstacle(o.position, o.radius, motion=motion)
         if self.random is None:
-            return self.replace(evaders=tuple(evaders), seed=int(seed))
+            return self.replace(evaders=tuple(evaders), obstacles=tuple(listed), seed=int(seed))
         spec = self.random
         body = self.robot.body_radius
         placed: list[tuple[tuple[float, float], float]] = []
@@ -399,7 +373,7 @@ class Scenario:
             if i not in spec.pursuers:
                 placed.append((p.position, body))
         placed += [(e.position, body) for e in self.evaders]
-        placed += [(o.position, o.radius) for o in self.obstacles]
+        placed += [(o.position, o.radius) for o in listed]
 
         # Generator.uniform(lo, hi) is lo + (hi - lo) * random() in NumPy's C code, one
         # double of the stream each: the doubles are drawn in blocks (the same stream, the
@@ -438,7 +412,7 @@ class Scenario:
                 pursuers[i].speed,
                 pursuers[i].target,
             )
-        obstacles = list(self.obstacles) + [
+        obstacles = listed + [
             Obstacle(
                 draw(spec.obstacle_box, spec.obstacle_radius, f"random obstacle {k}"),
                 spec.obstacle_radius,
@@ -460,18 +434,21 @@ class Batch:
 
     pose: np.ndarray
     target: np.ndarray
-    evader_kind: np.ndarray
-    evader_par: np.ndarray
-    waypoints: np.ndarray
-    waypoints_n: np.ndarray
+    params: np.ndarray
+    kparams: np.ndarray
+    kinds: list[str]
+    measured: np.ndarray
+    mkind: np.ndarray
+    mpar: np.ndarray
+    mwps: np.ndarray
+    mwps_n: np.ndarray
     sched_t: np.ndarray
     sched_v: np.ndarray
     sched_n: np.ndarray
     obs_pos: np.ndarray
-    obs_vel: np.ndarray
     obs_radius: np.ndarray
-    params: np.ndarray
     n_pursuers: int
+    n_evaders: int
     simulation: SimulationParams
     robot: RobotParams
     names: list[str]
@@ -488,9 +465,27 @@ class Batch:
         """Robots per game ``R`` (pursuers and evaders)."""
         return self.pose.shape[1]
 
+    @property
+    def n_obstacles(self) -> int:
+        """Obstacles per game ``K``."""
+        return self.obs_pos.shape[1]
+
+    @property
+    def evader_kind(self) -> np.ndarray:
+        """Motion strategy id of each evader, ``(B, E)``."""
+        return self.mkind[:, : self.n_evaders]
+
+    @property
+    def evader_par(self) -> np.ndarray:
+        """Strategy parameters of each evader, ``(B, E, 3)``."""
+        return self.mpar[:, : self.n_evaders]
+
     @classmethod
     def from_scenarios(cls, scenarios: Sequence[Scenario]) -> Batch:
         """Pack games with equal robot and obstacle counts and equal simulation settings."""
+        from .controllers import get_controller
+        from .evaders import strategy_id
+
         if not scenarios:
             raise ScenarioError("a batch needs at least one scenario, got none")
         scenarios = [sc.realize() for sc in scenarios]
@@ -507,59 +502,63 @@ class Batch:
                 raise ScenarioError(f"scenario {b} has other simulation settings than scenario 0")
         n_p, n_e, n_o = shape
         bsz = len(scenarios)
-        n_seg = max(len(e.motion.times) for sc in scenarios for e in sc.evaders)
+        movers = [list(sc.evaders) + list(sc.obstacles) for sc in scenarios]
+        n_m = n_e + n_o
+        n_seg = max([len(m.motion.times) for ms in movers for m in ms] or [1])
+        packed = [
+            [strategy_of(m.strategy).pack(m.strategy) if m.strategy is not None else None
+             for m in ms]
+            for ms in movers
+        ]  # fmt: skip
+        n_wp = max([len(pk[1]) for row in packed for pk in row if pk is not None] or [1])
+        n_wp = max(n_wp, 1)
+        specs = [get_controller(sc.controller.kind) for sc in scenarios]
+        n_k = max(s.rows for s in specs)
         pose = np.zeros((bsz, n_p + n_e, 5))
         target = np.zeros((bsz, n_p), dtype=np.int64)
-        kind = np.zeros((bsz, n_e), dtype=np.int64)
-        from .evaders import KIND_FLEE, KIND_WAYPOINTS, Flee, Waypoints
-
-        n_wp = max(
-            [
-                len(e.strategy.points)
-                for sc in scenarios
-                for e in sc.evaders
-                if isinstance(e.strategy, Waypoints)
-            ]
-            or [1]
-        )
-        ev_par = np.zeros((bsz, n_e, 3))
-        wps = np.zeros((bsz, n_e, n_wp, 2))
-        wps_n = np.zeros((bsz, n_e), dtype=np.int64)
-        sched_t = np.full((bsz, n_e, n_seg), np.inf)
-        sched_v = np.zeros((bsz, n_e, n_seg, 2))
-        sched_n = np.zeros((bsz, n_e), dtype=np.int64)
+        mkind = np.zeros((bsz, n_m), dtype=np.int64)
+        mpar = np.zeros((bsz, n_m, 3))
+        mwps = np.zeros((bsz, n_m, n_wp, 2))
+        mwps_n = np.zeros((bsz, n_m), dtype=np.int64)
+        sched_t = np.full((bsz, n_m, n_seg), np.inf)
+        sched_v = np.zeros((bsz, n_m, n_seg, 2))
+        sched_n = np.zeros((bsz, n_m), dtype=np.int64)
         obs_pos = np.zeros((bsz, n_o, 2))
-        obs_vel = np.zeros((bsz, n_o, 2))
         obs_r = np.zeros((bsz, n_o))
-        params = np.zeros(
-            (bsz, len(pack(first.robot, first.autopilot, first.controller, first.simulation)))
-        )
+        params = np.zeros((bsz, pack(first.robot, first.autopilot, first.controller, first.simulation).shape[0]))
+        kparams = np.zeros((bsz, n_k))
+        measured = np.zeros(bsz, dtype=bool)
         for b, sc in enumerate(scenarios):
             for i, p in enumerate(sc.pursuers):
                 pose[b, i] = (*p.position, p.heading, p.speed, 0.0)
                 target[b, i] = p.target
             for j, e in enumerate(sc.evaders):
                 pose[b, n_p + j] = (*e.position, e.heading, e.speed, 0.0)
-                s = len(e.motion.times)
-                sched_t[b, j, :s] = e.motion.times
-                sched_v[b, j, :s] = e.motion.velocities
-                sched_n[b, j] = s
-                if isinstance(e.strategy, Waypoints):
-                    kind[b, j] = KIND_WAYPOINTS
-                    ev_par[b, j] = (e.strategy.speed, e.strategy.reach, float(e.strategy.loop))
-                    wps[b, j, : len(e.strategy.points)] = e.strategy.points
-                    wps_n[b, j] = len(e.strategy.points)
-                elif isinstance(e.strategy, Flee):
-                    kind[b, j] = KIND_FLEE
-                    ev_par[b, j] = (e.strategy.speed, e.strategy.range**2, e.strategy.gain)
+            for m, mover in enumerate(movers[b]):
+                s = len(mover.motion.times)
+                sched_t[b, m, :s] = mover.motion.times
+                sched_v[b, m, :s] = mover.motion.velocities
+                sched_n[b, m] = s
+                if packed[b][m] is not None:
+                    par, pts = packed[b][m]
+                    mkind[b, m] = strategy_id(strategy_of(mover.strategy))
+                    mpar[b, m] = par
+                    if pts:
+                        mwps[b, m, : len(pts)] = pts
+                    mwps_n[b, m] = len(pts)
             for k, o in enumerate(sc.obstacles):
                 obs_pos[b, k] = o.position
-                obs_vel[b, k] = o.velocity
                 obs_r[b, k] = o.radius
-            params[b] = pack(sc.robot, sc.autopilot, sc.controller, sc.simulation)
-            params[b, P_ALLOC_RULE] = 1.0 if sc.allocation.rule == "balanced" else 0.0
-            params[b, P_ALLOC_PERIOD] = sc.allocation.period
+            params[b] = pack(
+                sc.robot, sc.autopilot, sc.controller, sc.simulation,
+                ignores_range=specs[b].ignores_range,
+                balanced=sc.allocation.rule == "balanced", alloc_period=sc.allocation.period,
+            )  # fmt: skip
+            kp = pack_fields(sc.controller.options)
+            kparams[b, : kp.shape[0]] = kp
+            measured[b] = sc.controller.target_velocity == "measured"
         return cls(
-            pose, target, kind, ev_par, wps, wps_n, sched_t, sched_v, sched_n, obs_pos, obs_vel, obs_r, params,
-            n_p, first.simulation, first.robot, first.robot_names, list(scenarios),
+            pose, target, params, kparams, [s.name for s in specs], measured, mkind, mpar, mwps,
+            mwps_n, sched_t, sched_v, sched_n, obs_pos, obs_r, n_p, n_e, first.simulation,
+            first.robot, first.robot_names, list(scenarios),
         )  # fmt: skip

@@ -1,0 +1,402 @@
+"""The one simulation driver: the stage list of Fig. 4, compiled once per controller kind.
+
+Every path runs games through the functions here: a recorded game and a 10,000-game sweep
+(:func:`run`, a block of one or blocks of up to :data:`BLOCK` games on every core), and the
+environments (:class:`Stepper`: the same stages, with the commands fed from outside).
+The stages are :mod:`mesc.stages`; the wiring of one sample is :func:`_advance` and
+:func:`_observe`, in the order of the paper's Fig. 4::
+
+    observe(k):   allocate -> move obstacles -> sense -> metrics
+    advance(k):   evaders -> limit -> CONTROLLER -> limit -> autopilot -> record
+                  -> plant -> check, then observe(k + 1)
+
+``CONTROLLER`` is the registered kind's stage (:mod:`mesc.controllers`) and ``MOTION`` the
+dispatch over the registered motion strategies (:func:`mesc.evaders.motion_dispatch`); both
+are bound when the templates are compiled (:func:`mesc._jit.specialise`), so the driver
+calls them directly and the block's loops vectorise.  The templates below are plain Python
+over those names; :func:`compiled` returns the compiled set of a kind.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+from numba import prange
+
+from . import stages as stg
+from ._jit import file_hash, jit, specialise
+from .controllers import get_controller
+from .errors import ParameterError
+from .esc import esc_gradient
+from .evaders import motion_dispatch
+from .params import ROW
+from .stages import (
+    Games,
+    Record,
+    allocate,
+    autopilot,
+    check_commit,
+    evader_commands,
+    integrate,
+    limit_commands,
+    make_block,
+    move_obstacles,
+    record,
+    sense,
+    store_block,
+    update_metrics,
+)
+
+#: Most games advanced together in one block (a few vector registers of float64 per array;
+#: more only costs cache).
+BLOCK = 64
+
+
+# ---------------------------------------------------------------- templates
+
+
+def _observe(S, W, G, n_p, n_e, k):
+    """The observation of sample ``k``: allocation, obstacles, sensing, online metrics."""
+    t = k * W.P[ROW.dt, 0]
+    allocate(S, W, n_p, n_e, t)
+    move_obstacles(S, W, G, MOTION, n_p, n_e, k, t)  # noqa: F821 - bound by specialise
+    sense(S, W, n_p, n_e)
+    update_metrics(S, W, n_p, n_e, t)
+
+
+def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold):
+    """Advance the block from its sample ``S.k[0]`` to ``k1`` (observed), Fig. 4.
+
+    ``hold``: the commands in ``S.ux``, ``S.uy`` are given (the environments) and held;
+    otherwise the evaders' motions and the controller compute them at every sample.  At
+    the last sample of a recorded game the commands and torques are computed and recorded,
+    without a step.  Returns the number of live lanes.
+    """
+    n_r = S.x.shape[0]
+    dt = W.P[ROW.dt, 0]
+    k = S.k[0]
+    live = 1
+    while True:
+        t = k * dt
+        last = k >= k1
+        if last and not (rec.every > 0 and k == n_steps):
+            break
+        if not hold:
+            evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
+            limit_commands(S, W, n_p, n_r)
+            CONTROLLER(S, W, n_p, n_e, k, t, full, measured)  # noqa: F821
+            limit_commands(S, W, 0, n_p)
+        autopilot(S, W, full)
+        record(S, W, rec, k)
+        if last:
+            break
+        integrate(S, W, full, euler)
+        live = check_commit(S, W, full, k)
+        k += 1
+        S.k[0] = k
+        if live == 0:
+            break
+        OBSERVE(S, W, G, n_p, n_e, k)  # noqa: F821
+    return live
+
+
+def _run(G, idx, block, n_e, nz, tol_pe, tol_pp, rec, n_steps, full, euler, measured,
+         final, mins, mins_t, contact_t, status, fail_robot, fail_t, encircle_t, encircle_te,
+         group_final):  # fmt: skip
+    """Run the games ``idx`` of ``G`` to ``n_steps``, in blocks of ``block`` lanes on every
+    core, into the batch outputs (game-major)."""
+    n_p = G.state.shape[1] - n_e
+    n_blocks = (idx.shape[0] + block - 1) // block
+    for blk in prange(n_blocks):
+        b0 = blk * block
+        lanes = idx[b0 : min(b0 + block, idx.shape[0])]
+        S, W = make_block(G, lanes, n_e, nz, tol_pe, tol_pp)
+        OBSERVE(S, W, G, n_p, n_e, 0)  # noqa: F821
+        ADVANCE(S, W, G, rec, n_p, n_e, n_steps, n_steps, full, euler, measured, False)  # noqa: F821
+        store_block(S, W, n_e, final, mins, mins_t, contact_t, status, fail_robot, fail_t,
+                    encircle_t, encircle_te, group_final)  # fmt: skip
+
+
+def _commands(S, W, G, n_p, n_e, full, measured, raw):
+    """The commands the evaders' motions and the controller give at the block's sample:
+    evaders' raw commands into ``raw`` (E, 2, nl), then limited into ``S.ux``; the
+    pursuers' commands (before the limit) into ``S.ux``, ``S.uy``."""
+    k = S.k[0]
+    t = k * W.P[ROW.dt, 0]
+    n_r = S.x.shape[0]
+    evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
+    for e in range(n_e):
+        for ln in range(S.x.shape[1]):
+            raw[e, 0, ln] = S.ux[n_p + e, ln]
+            raw[e, 1, ln] = S.uy[n_p + e, ln]
+    limit_commands(S, W, n_p, n_r)
+    CONTROLLER(S, W, n_p, n_e, k, t, full, measured)  # noqa: F821
+
+
+@jit
+def _limit_all(S, W):
+    limit_commands(S, W, 0, S.x.shape[0])
+
+
+# ---------------------------------------------------------------- compiled sets
+
+_compiled: dict = {}
+
+
+def compiled(kind: str):
+    """The compiled driver functions of a controller kind: ``(observe, advance, run,
+    commands)``, each the template with the kind's stage and the motion dispatch bound.
+
+    Compiled once per (stage, registry) and cached on disk under a name that carries the
+    hash of the stage's source file (a plug-in's edited stage is recompiled)."""
+    spec = get_controller(kind)
+    motion = motion_dispatch()
+    key = (spec.stage, motion)
+    if key not in _compiled:
+        stage_name = getattr(spec.stage, "__name__", "stage")
+        tag = f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
+        observe = specialise(_observe, f"observe_{tag}", MOTION=motion)
+        advance = specialise(
+            _advance, f"advance_{tag}", MOTION=motion, CONTROLLER=spec.stage, OBSERVE=observe
+        )
+        run_ = specialise(_run, f"run_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
+        commands = specialise(
+            _commands, f"commands_{tag}", MOTION=motion, CONTROLLER=spec.stage
+        )
+        _compiled[key] = (observe, advance, run_, commands)
+    return _compiled[key]
+
+
+def _motion_kernels():
+    from .evaders import _STRATEGIES
+
+    return [s.kernel for s in _STRATEGIES.values() if s.kernel is not None] or [_limit_all]
+
+
+def games_of(batch) -> Games:
+    """The batch's arrays as the drivers take them (native states at t = 0)."""
+    from .robot import to_native
+
+    sim = batch.simulation
+    state = np.empty((batch.size, batch.n_robots, 6))
+    for b in range(batch.size):
+        state[b] = to_native(batch.pose[b], float(batch.params[b, ROW.axle_offset]), sim.model)
+    return Games(
+        state, batch.target, batch.params, batch.kparams, batch.mkind, batch.mpar, batch.mwps,
+        batch.mwps_n, batch.sched_t, batch.sched_v, batch.sched_n, batch.obs_pos,
+        batch.obs_radius,
+    )  # fmt: skip
+
+
+def block_size(n_games: int) -> int:
+    """Lanes per block for ``n_games``: up to :data:`BLOCK`, and at least one block per
+    core while there are enough games (the numbers do not depend on it)."""
+    threads = max(1, int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)))
+    return max(1, min(BLOCK, math.ceil(n_games / threads)))
+
+
+def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None = None):
+    """Run every game of ``batch`` (grouped by controller kind and feed-forward) through the
+    driver; returns the raw outputs as a dict of arrays (see :class:`mesc.engine.Result`)."""
+    sim = batch.simulation
+    n_steps = sim.n_steps
+    bsz, n_r, n_p, n_e = batch.size, batch.n_robots, batch.n_pursuers, batch.n_evaders
+    n_o = batch.n_obstacles
+    n_rec = n_steps // record_every + 1 if record_every else 0
+    rb = bsz if record_every else 0
+    rec = Record(
+        int(record_every),
+        np.full((rb, n_rec, n_r, 6), np.nan),
+        np.full((rb, n_rec, n_r, 2), np.nan),
+        np.full((rb, n_rec, n_r, 2), np.nan),
+        np.full((rb, n_rec, n_p), -1, dtype=np.int64),
+        np.full((rb, n_rec, n_o, 2), np.nan),
+    )
+    out = {
+        "final_state": np.zeros((bsz, n_r, 6)),
+        "minima": np.full((bsz, 3), np.inf),
+        "minima_t": np.full((bsz, 3), np.nan),
+        "contact_t": np.full((bsz, 3), np.nan),
+        "status": np.zeros(bsz, dtype=np.int64),
+        "fail_robot": np.full(bsz, -1, dtype=np.int64),
+        "fail_time": np.full(bsz, np.nan),
+        "encircle_t": np.full(bsz, np.nan),
+        "encircle_t_evader": np.full((bsz, n_e), np.nan),
+        "group_final": batch.target.copy(),
+    }
+    G = games_of(batch)
+    full = sim.model == "full"
+    euler = sim.integrator == "euler"
+    groups: dict = {}
+    for b in range(bsz):
+        groups.setdefault((batch.kinds[b], bool(batch.measured[b])), []).append(b)
+    for (kind, measured), members in groups.items():
+        spec = get_controller(kind)
+        run_ = compiled(kind)[2]
+        idx = np.asarray(members, dtype=np.int64)
+        run_(
+            G, idx, block or block_size(len(idx)), n_e, spec.state_size, float(tol[0]),
+            float(tol[1]), rec, n_steps, full, euler, measured, out["final_state"],
+            out["minima"], out["minima_t"], out["contact_t"], out["status"], out["fail_robot"],
+            out["fail_time"], out["encircle_t"], out["encircle_t_evader"], out["group_final"],
+        )  # fmt: skip
+    out["minima"] = np.sqrt(out["minima"])
+    out["t"] = np.arange(n_rec) * record_every * sim.dt
+    out["state"], out["command"], out["torque"], out["group"] = (
+        rec.state, rec.command, rec.torque, rec.group
+    )
+    out["obstacles"] = rec.obstacles
+    return out
+
+
+# ---------------------------------------------------------------- stepping from outside
+
+
+class Stepper:
+    """A block of games advanced by commands given from outside (the environments).
+
+    The same stages as :func:`run`: :meth:`commands` computes what the evaders' motions
+    and the controller kind would command now (the baseline policies); :meth:`advance`
+    holds the given commands (limited by the speed limit, as every command) for some
+    samples.  With the baseline's commands and one sample per call it gives the numbers of
+    :func:`mesc.engine.simulate` bit for bit.
+
+    Parameters
+    ----------
+    batch : Batch
+        The games (one controller kind and feed-forward setting for all).
+    tol : (float, float)
+        Encirclement tolerances (m).
+    """
+
+    def __init__(self, batch, tol=(1.0, 0.25)) -> None:
+        kinds = set(zip(batch.kinds, map(bool, batch.measured), strict=True))
+        if len(kinds) != 1:
+            raise ParameterError(
+                "a Stepper needs one controller kind and one target_velocity for all its games,"
+                f" got {sorted(kinds)}"
+            )
+        ((kind, measured),) = kinds
+        self.batch = batch
+        self.kind = kind
+        self.measured = measured
+        self.spec = get_controller(kind)
+        self.G = games_of(batch)
+        self.n_p, self.n_e = batch.n_pursuers, batch.n_evaders
+        self.full = batch.simulation.model == "full"
+        self.euler = batch.simulation.integrator == "euler"
+        self.n_steps = batch.simulation.n_steps
+        self.dt = batch.simulation.dt
+        self.tol = (float(tol[0]), float(tol[1]))
+        self._observe, self._advance, _, self._commands = compiled(kind)
+        self._rec = Record(
+            0, np.zeros((0, 0, 1, 6)), np.zeros((0, 0, 1, 2)), np.zeros((0, 0, 1, 2)),
+            np.zeros((0, 0, 1), dtype=np.int64), np.zeros((0, 0, 1, 2)),
+        )  # fmt: skip
+        self.reset(np.arange(batch.size))
+
+    def reset(self, idx=None) -> None:
+        """Start the games over (all, or the lanes ``idx``... of a new batch: all)."""
+        lanes = np.arange(self.batch.size, dtype=np.int64)
+        self.S, self.W = make_block(
+            self.G, lanes, self.n_e, self.spec.state_size, self.tol[0], self.tol[1]
+        )
+        self._observe(self.S, self.W, self.G, self.n_p, self.n_e, 0)
+        self.raw = np.zeros((self.n_e, 2, self.batch.size))
+
+    @property
+    def k(self) -> int:
+        """The sample the games are at."""
+        return int(self.S.k[0])
+
+    @property
+    def t(self) -> float:
+        """Time (s)."""
+        return self.k * self.dt
+
+    def commands(self) -> np.ndarray:
+        """What the baseline would command now, ``(R, 2, B)`` (m/s, before the limit): the
+        evaders' motions (strategy or schedule) and the controller kind's stage."""
+        S = self.S
+        self._commands(S, self.W, self.G, self.n_p, self.n_e, self.full, self.measured, self.raw)
+        out = np.empty((self.batch.n_robots, 2, self.batch.size))
+        out[: self.n_p, 0] = S.ux[: self.n_p]
+        out[: self.n_p, 1] = S.uy[: self.n_p]
+        out[self.n_p :] = self.raw
+        return out
+
+    def advance(self, commands: np.ndarray, n_samples: int = 1) -> int:
+        """Hold ``commands`` (R, 2, B) (m/s; limited here) for ``n_samples`` samples;
+        returns the number of live games."""
+        S = self.S
+        S.ux[:] = commands[:, 0]
+        S.uy[:] = commands[:, 1]
+        _limit_all(S, self.W)
+        k1 = min(self.k + int(n_samples), self.n_steps)
+        return int(
+            self._advance(
+                S, self.W, self.G, self._rec, self.n_p, self.n_e, k1, self.n_steps, self.full,
+                self.euler, self.measured, True,
+            )  # fmt: skip
+        )
+
+    def outputs(self) -> dict:
+        """The online outputs so far (as :func:`run` returns them)."""
+        bsz, n_r = self.batch.size, self.batch.n_robots
+        out = {
+            "final_state": np.zeros((bsz, n_r, 6)),
+            "minima": np.full((bsz, 3), np.inf),
+            "minima_t": np.full((bsz, 3), np.nan),
+            "contact_t": np.full((bsz, 3), np.nan),
+            "status": np.zeros(bsz, dtype=np.int64),
+            "fail_robot": np.full(bsz, -1, dtype=np.int64),
+            "fail_time": np.full(bsz, np.nan),
+            "encircle_t": np.full(bsz, np.nan),
+            "encircle_t_evader": np.full((bsz, self.n_e), np.nan),
+            "group_final": self.batch.target.copy(),
+        }
+        store_block(
+            self.S, self.W, self.n_e, out["final_state"], out["minima"], out["minima_t"],
+            out["contact_t"], out["status"], out["fail_robot"], out["fail_time"],
+            out["encircle_t"], out["encircle_t_evader"], out["group_final"],
+        )  # fmt: skip
+        out["minima"] = np.sqrt(out["minima"])
+        return out
+
+
+# ---------------------------------------------------------------- NumPy-level helpers
+
+
+def esc_gradient_now(pursuers, target, obstacles, esc) -> np.ndarray:
+    """``grad_{x^i} J`` of eq. (30)-(31) at the given positions, shape ``(N, 2)``, from the
+    engine's own :func:`mesc.esc.esc_gradient` on a block of one game."""
+    from .params import AutopilotParams, RobotParams, SimulationParams, pack
+
+    x = np.asarray(pursuers, dtype=float).reshape(-1, 2)
+    obs = np.zeros((0, 2)) if obstacles is None else np.asarray(obstacles, float).reshape(-1, 2)
+    n_p, n_o = len(x), len(obs)
+    state = np.zeros((1, n_p + 1, 6))
+    state[0, :n_p, :2] = x
+    state[0, n_p, :2] = np.asarray(target, dtype=float)
+    p = pack(
+        RobotParams(), AutopilotParams(), esc, SimulationParams(),
+        ignores_range=get_controller(esc.kind).ignores_range,
+    )  # fmt: skip
+    G = Games(
+        state, np.zeros((1, n_p), dtype=np.int64), p[None], np.zeros((1, 1)),
+        np.zeros((1, 1 + n_o), dtype=np.int64), np.zeros((1, 1 + n_o, 3)),
+        np.zeros((1, 1 + n_o, 1, 2)), np.zeros((1, 1 + n_o), dtype=np.int64),
+        np.zeros((1, 1 + n_o, 1)), np.zeros((1, 1 + n_o, 1, 2)),
+        np.ones((1, 1 + n_o), dtype=np.int64), obs[None].copy(), np.ones((1, n_o)),
+    )  # fmt: skip
+    S, W = make_block(G, np.array([0]), 1, 1, 1.0, 1.0)
+    _gradient_block(S, W, n_p)
+    return np.stack([W.gx[:, 0], W.gy[:, 0]], axis=1)
+
+
+@jit
+def _gradient_block(S, W, n_p):
+    stg.sense(S, W, n_p, 1)
+    esc_gradient(S, W, n_p, 1)
