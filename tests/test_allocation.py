@@ -363,7 +363,9 @@ def test_two_evader_example_sweep_and_metrics_per_evader(tmp_path):
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     sc = load_scenario(root / "examples" / "two_evaders.toml")
-    m = simulate(sc, record_every=0).metrics()
+    from mesc.metrics import game_metrics
+
+    m = game_metrics(simulate(sc, record_every=0))
     assert m["encircled"] and [e["encircled"] for e in m["evaders"]] == [True, True]
     groups = [set(e["pursuers"]) for e in m["evaders"]]
     assert len(groups[0]) == len(groups[1]) == 3 and not groups[0] & groups[1]

@@ -14,7 +14,18 @@ def test_bench_reports_every_engine_and_the_ratio_of_the_same_run():
         assert r[f"{key}_scenario_steps_per_s"] > 0
     assert r["ratio"] == r["engine_scenario_steps_per_s"] / r["reference_scenario_steps_per_s"]
     text = format_bench(r)
-    assert "lane-major" in text and "plain-Python" in text and "512-bit" not in text
+    assert "blocks of up to 64" in text and "plain-Python" in text and "512-bit" not in text
+
+
+def test_bench_runs_any_registered_kind_and_refuses_an_unknown_one():
+    r = run_bench(games=4, steps=20, reference_steps=5, repeats=1, controller="pure_pursuit")
+    assert r["controller"] == "pure_pursuit" and r["engine_scenario_steps_per_s"] > 0
+    out = subprocess.run(
+        [sys.executable, "-m", "mesc.cli", "bench", "--controller", "nope"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 2 and "'nope'" in out.stderr and "pure_pursuit" in out.stderr
 
 
 def test_wide_vector_setting_is_the_hosts_features_without_the_256_bit_preference():

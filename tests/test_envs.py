@@ -44,7 +44,7 @@ def test_mesc_policy_in_the_env_reproduces_mesc_run_on_c1():
     while env.agents:
         obs, _, _, _, info = env.step({a: policies[a](obs[a]) for a in env.agents})
     ours = info["pursuer_0"]["metrics"]
-    ref = mesc.run_scenario("C1").metrics()
+    ref = mesc.game_metrics(mesc.run_scenario("C1"))
     for key, value in ref.items():
         if isinstance(value, float):
             assert ours[key] == pytest.approx(value, abs=1e-9), key

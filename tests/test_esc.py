@@ -257,8 +257,8 @@ grads = st.floats(-2.0, 2.0)
 
 @given(gx=grads, gy=grads, vtx=grads, vty=grads, k=st.floats(0.1, 20.0), limit=limits)
 def test_esc_command_clips_magnitude_keeps_direction(gx, gy, vtx, vty, k, limit):
-    """eq. (29) u = x_t_dot - k grad J, scaled down to speed_limit when longer."""
-    ux, uy = esc.esc_command(gx, gy, vtx, vty, k, limit)
+    """eq. (29) u = x_t_dot - k grad J, then the limit stage scales it down to speed_limit."""
+    ux, uy = esc.clip_speed(*esc.esc_law(gx, gy, vtx, vty, k), limit)
     rx, ry = vtx - k * gx, vty - k * gy
     raw = math.hypot(rx, ry)
     assert math.hypot(ux, uy) <= limit * (1 + 1e-12)
@@ -269,7 +269,7 @@ def test_esc_command_clips_magnitude_keeps_direction(gx, gy, vtx, vty, k, limit)
         # same direction: parallel (zero cross product) and not reversed
         assert abs(ux * ry - uy * rx) <= 1e-12 * raw * limit
         assert ux * rx + uy * ry > 0
-    assert esc.esc_command(gx, gy, vtx, vty, k, math.inf) == (rx, ry)
+    assert esc.clip_speed(*esc.esc_law(gx, gy, vtx, vty, k), math.inf) == (rx, ry)
 
 
 def test_esc_params_validation():

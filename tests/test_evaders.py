@@ -11,8 +11,18 @@ import pytest
 from mesc.engine import MIN_PO, simulate
 from mesc.errors import ScenarioError
 from mesc.esc import formation_equilibrium, gradient
-from mesc.evaders import KIND_FLEE, KIND_SCHEDULE, KIND_WAYPOINTS, Flee, RandomWalk, Waypoints
-from mesc.evaders import evader_command as _evader_command
+from mesc.evaders import (
+    KIND_SCHEDULE,
+    Flee,
+    RandomWalk,
+    Waypoints,
+    flee_command,
+    strategy_id,
+    strategy_named,
+)
+
+KIND_WAYPOINTS = strategy_id(strategy_named("waypoints"))
+KIND_FLEE = strategy_id(strategy_named("flee"))
 from mesc.params import EscParams, SimulationParams
 from mesc.scenario_file import dumps, loads
 from mesc.world import Batch, Evader, Obstacle, Pursuer, Scenario, Schedule
@@ -33,18 +43,14 @@ def _flee_call(st, n_p, par, base=(0.0, 0.0), e_row=None):
     """The compiled kernel on a flee evader in row ``e_row`` (default: the last row)."""
     st = np.ascontiguousarray(st, dtype=float)
     row = st.shape[0] - 1 if e_row is None else e_row
-    return _evader_command(
-        KIND_FLEE,
-        np.asarray(par, dtype=float),
-        np.zeros((1, 2)),
-        0,
-        np.zeros(1, dtype=np.int64),
-        row,
-        st,
-        n_p,
-        float(base[0]),
-        float(base[1]),
-    )
+    xy = np.ascontiguousarray(st[:, :2].T)  # (R, 1 lane): the block layout
+    vx, vy, _ = flee_command(
+        np.asarray(par, dtype=float), np.zeros((1, 2)), 0, 0, float(st[row, 0]),
+        float(st[row, 1]), np.ascontiguousarray(st[:, :1]), np.ascontiguousarray(st[:, 1:2]),
+        n_p, 0, float(base[0]), float(base[1]),
+    )  # fmt: skip
+    del xy
+    return vx, vy
 
 
 # ---------------------------------------------------------------- schedule (the paper)
@@ -538,7 +544,7 @@ def test_batch_of_mixed_strategies_equals_single_runs():
         Scenario(p, (Evader((0.0, 2.0), Schedule.constant((0.5, 0.5))),), simulation=sim),
     ]
     batch = simulate(games)
-    assert batch.batch.waypoints.shape == (4, 1, 3, 2)
+    assert batch.batch.mwps.shape == (4, 1, 3, 2)
     for b, sc in enumerate(games):
         one = simulate(sc)
         np.testing.assert_array_equal(batch.state[b], one.state[0])

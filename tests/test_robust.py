@@ -4,25 +4,26 @@ of docs/extensions.md on random games."""
 import numpy as np
 import pytest
 
+from mesc.driver import controller_command, esc_gradient_now
 from mesc.engine import simulate
-from mesc.esc import esc_gradient
-from mesc.params import AutopilotParams, EscParams, RobotParams, SimulationParams, pack
-from mesc.robust import barrier, robust_command, smooth_gate
+from mesc.params import EscParams
+from mesc.robust import barrier, smooth_gate
 from mesc.scenario_file import shipped
 from mesc.sweep import game_seed
 
 ESC = EscParams(kind="robust")
-P = pack(RobotParams(), AutopilotParams(), ESC, SimulationParams())
+OPT = ESC.options
 EPS = 1e-7
 
 
-def _command(pos, obs=None, obs_r=None, group=None):
+def _command(pos, obs=None, obs_r=None, group=None, n_p=None):
     pos = np.asarray(pos, dtype=float)
-    n_p = len(pos) - 1
+    n_p = len(pos) - 1 if n_p is None else n_p
     obs = np.zeros((0, 2)) if obs is None else np.asarray(obs, dtype=float)
     obs_r = np.ones(len(obs)) if obs_r is None else np.asarray(obs_r, dtype=float)
     group = np.zeros(n_p, dtype=np.int64) if group is None else np.asarray(group)
-    return np.array(robust_command(0, pos, n_p, group, n_p, 0.0, 0.0, obs, obs_r, len(obs), P))
+    cmd = controller_command(ESC, pos, n_p, obs, obstacle_radius=obs_r, group=group)
+    return cmd[0]
 
 
 def test_smooth_gate_is_c1_with_the_right_ends():
@@ -51,12 +52,13 @@ def test_robust_command_is_continuous_where_the_faithful_one_jumps(kind):
             pos = np.array([[0.0, 0.0], target])
             obs = np.array([[d * np.cos(0.3), d * np.sin(0.3)]])
             out.append(_command(pos, obs))
-            faithful.append(esc_gradient(0, pos, 1, np.zeros(1, np.int64), 40.0, 0.0, obs, 1, P))
+            faithful.append(esc_gradient_now(pos[:1], pos[1], obs, ESC)[0])
         else:
-            pos = np.array([[0.0, 0.0], [0.0, d], target])
+            # a second evader far away: the other group's target
+            pos = np.array([[0.0, 0.0], [0.0, d], target, [-200.0, 0.0]])
             group = np.array([0, 0 if kind == "pair" else 1])
-            out.append(_command(pos, group=group))
-            faithful.append(esc_gradient(0, pos, 2, group, 40.0, 0.0, np.zeros((0, 2)), 0, P))
+            out.append(_command(pos, group=group, n_p=2))
+            faithful.append(esc_gradient_now(pos[:2], pos[2:], None, ESC, group=group)[0])
     assert np.linalg.norm(out[1] - out[0]) < 1e-5
     jump = ESC.k * np.linalg.norm(np.subtract(faithful[1], faithful[0]))
     assert jump > 1e-2  # the step of K^mod / K^obs in eq. (30)-(31)
@@ -76,7 +78,7 @@ def test_robust_command_is_continuous_along_a_path_through_an_obstacle_field():
 
 def test_barrier_is_bounded_at_contact_and_c1_at_its_range():
     """gain/soft at contact (and inside), 0 and flat at the range."""
-    gain, reach, soft = ESC.barrier_gain, ESC.barrier_range, ESC.barrier_softening
+    gain, reach, soft = OPT.barrier_gain, OPT.barrier_range, OPT.barrier_softening
     at_contact = barrier(0.0, reach, gain, soft)
     assert at_contact == pytest.approx(gain * (1 / soft - 1 / (reach + soft)))
     assert barrier(-0.5, reach, gain, soft) == at_contact  # overlap: the same bounded push

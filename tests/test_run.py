@@ -77,11 +77,14 @@ def test_run_scenario_toml_repeats_the_game_exactly(tmp_path):
 def test_library_api_mirrors_the_cli():
     sc = mesc.shipped("C2")
     res = mesc.simulate(sc.replace(simulation=sc.simulation.replace(duration=2.0)))
-    m = res.metrics()
+    m = mesc.game_metrics(res)
     assert set(m) >= {"min_pursuer_pursuer_m", "final_pursuer_evader_m", "collision"}
-    df = res.to_pandas()
+    from mesc.plotting import game_figures
+    from mesc.trajectory import to_pandas
+
+    df = to_pandas(res)
     assert list(df.index.names) == ["time", "robot"] and "tau_l" in df
-    figs = res.plot()
+    figs = game_figures(res)
     assert set(figs) == {"trajectories", "pursuer_pursuer", "pursuer_evader", "nearest_obstacle"}
     import matplotlib.pyplot as plt
 
@@ -93,7 +96,9 @@ def test_animation_gif(tmp_path):
     sc = mesc.shipped("C1")
     res = mesc.simulate(sc.replace(simulation=sc.simulation.replace(duration=6.0, record_every=20)))
     path = tmp_path / "a.gif"
-    anim = res.animate(str(path), seconds_per_frame=1.0)
+    from mesc.plotting import animate_game
+
+    anim = animate_game(res, str(path), seconds_per_frame=1.0)
     from PIL import Image
 
     im = Image.open(path)

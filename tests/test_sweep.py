@@ -42,7 +42,7 @@ def test_rows_match_single_runs_of_their_seed(reference_table):
         assert seed == game_seed(42, r)
         sc = mesc.shipped("PEG_random")
         game = sc.replace(simulation=sc.simulation.replace(duration=4.0)).realize(seed)
-        m = mesc.simulate(game, record_every=0).metrics()
+        m = mesc.game_metrics(mesc.simulate(game, record_every=0))
         assert df.loc[r, "min_pursuer_pursuer_m"] == m["min_pursuer_pursuer_m"]
         assert df.loc[r, "pursuer1_x0"] == game.pursuers[1].position[0]
         assert df.loc[r, "final_pe_2_m"] == pytest.approx(m["final_pursuer_evader_m"][2], abs=0)

@@ -5,9 +5,11 @@ backstepping autopilot (:mod:`mesc.autopilot`, eq. 12-20) executes on nonholonom
 (:mod:`mesc.robot`, eq. 1-11).  :func:`simulate` runs batches of games in compiled code.
 """
 
+from .controllers import ControllerKind, get_controller, register_controller
 from .engine import Result, simulate
 from .errors import MescError, ParameterError, ScenarioError, SimulationDivergedError
 from .esc import formation_equilibrium
+from .evaders import MotionStrategy, register_strategy
 from .metrics import game_metrics
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
 from .runner import run_scenario, run_to_folder
@@ -20,6 +22,8 @@ __version__ = "0.1.0"
 __all__ = [
     "AutopilotParams",
     "Batch",
+    "ControllerKind",
+    "MotionStrategy",
     "EscParams",
     "Evader",
     "MescError",
@@ -38,9 +42,12 @@ __all__ = [
     "dumps",
     "formation_equilibrium",
     "game_metrics",
+    "get_controller",
     "load_scenario",
     "load_trajectory",
     "loads",
+    "register_controller",
+    "register_strategy",
     "run_scenario",
     "run_to_folder",
     "shipped",

@@ -24,44 +24,51 @@ def wide_vector_features() -> str | None:
     return features.flatten() + ",-prefer-256-bit"
 
 
-def _games(games: int, steps: int):
+def _games(games: int, steps: int, controller: str = "modified"):
     from .scenario_file import shipped
     from .world import Batch
 
     base = shipped("PEG_random")
     sim = base.simulation.replace(duration=steps * base.simulation.dt, record_every=0)
-    return Batch.from_scenarios([base.replace(simulation=sim).realize(i) for i in range(games)])
+    base = base.replace(simulation=sim, controller=base.controller.replace(kind=controller))
+    return Batch.from_scenarios([base.realize(i) for i in range(games)])
 
 
-def _best_rate(batch, steps: int, repeats: int, lanes: bool) -> float:
-    """Scenario-steps/s of ``simulate`` on ``batch``, best of ``repeats`` runs."""
+def _best_rate(batch, steps: int, repeats: int, block: int | None) -> float:
+    """Scenario-steps/s of ``simulate`` on ``batch`` in blocks of ``block`` games (None:
+    the default, up to 64), best of ``repeats`` runs."""
     from .engine import simulate
 
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
-        simulate(batch, check=False, lanes=lanes)
+        simulate(batch, check=False, block=block)
         best = min(best, time.perf_counter() - t0)
     return batch.size * steps / best
 
 
-def lane_rate(games: int, steps: int, repeats: int = 3) -> tuple[float, float]:
-    """Scenario-steps/s of the lane-major loop on ``games`` PEG games of ``steps`` steps
-    (best of ``repeats``) and the time of the first run (compile or cache load), in s."""
+def lane_rate(
+    games: int, steps: int, repeats: int = 3, controller: str = "modified"
+) -> tuple[float, float]:
+    """Scenario-steps/s of the driver on ``games`` PEG games of ``steps`` steps in blocks
+    of up to 64 (best of ``repeats``) and the time of the first run (compile or cache
+    load), in s."""
     from .engine import simulate
 
-    batch = _games(games, steps)
+    batch = _games(games, steps, controller)
     t0 = time.perf_counter()
-    simulate(batch, check=False, lanes=True)
+    simulate(batch, check=False)
     first = time.perf_counter() - t0
-    return _best_rate(batch, steps, repeats, True), first
+    return _best_rate(batch, steps, repeats, None), first
 
 
 #: Longest the 512-bit child process may take (s): it compiles every kernel on its first run.
 WIDE_TIMEOUT_S = 3600.0
 
 
-def wide_lane_rate(games: int, steps: int, repeats: int = 3) -> tuple[float, float] | None:
+def wide_lane_rate(
+    games: int, steps: int, repeats: int = 3, controller: str = "modified"
+) -> tuple[float, float] | None:
     """:func:`lane_rate` with 512-bit vectors, measured in a child process (the setting is
     numba's, for a whole process); None where the CPU has no AVX-512."""
     from .errors import MescError
@@ -71,7 +78,7 @@ def wide_lane_rate(games: int, steps: int, repeats: int = 3) -> tuple[float, flo
         return None
     code = (
         "from mesc.bench import lane_rate; "
-        f"print(*lane_rate({int(games)}, {int(steps)}, {int(repeats)}))"
+        f"print(*lane_rate({int(games)}, {int(steps)}, {int(repeats)}, {controller!r}))"
     )
     try:
         out = subprocess.run(
@@ -101,12 +108,14 @@ def run_bench(
     reference_steps: int = 1000,
     repeats: int = 3,
     wide: bool = False,
+    controller: str = "modified",
 ) -> dict:
     """Measure the engines; return rates (scenario-steps/s), ratio and settings.
 
-    The lane-major loop is what ``simulate`` and sweeps use for this game; the per-game
-    kernel is what runs recorded games and the extensions.  With ``wide`` the lane-major
-    loop is also measured with 512-bit vectors (:func:`wide_lane_rate`)."""
+    The driver in blocks of up to 64 games is what ``simulate`` and sweeps use; a block of
+    one is what a single (recorded) game runs.  ``controller``: the controller kind of the
+    games (any registered kind).  With ``wide`` the blocks are also measured with 512-bit
+    vectors (:func:`wide_lane_rate`)."""
     import numba
 
     from .engine import simulate
@@ -115,14 +124,13 @@ def run_bench(
 
     base = shipped("PEG_random")
     dt = base.simulation.dt
-    batch = _games(games, steps)
+    batch = _games(games, steps, controller)
     t0 = time.perf_counter()
     simulate(batch, check=False)  # compile (or load the cache) and warm up
     warm = time.perf_counter() - t0
-    simulate(batch, check=False, lanes=False)
 
-    engine_rate = _best_rate(batch, steps, repeats, True)
-    per_game_rate = _best_rate(batch, steps, repeats, False)
+    engine_rate = _best_rate(batch, steps, repeats, None)
+    per_game_rate = _best_rate(batch, steps, repeats, 1)
     ref_game = base.realize(0).replace(
         simulation=base.simulation.replace(duration=reference_steps * dt)
     )
@@ -132,9 +140,10 @@ def run_bench(
         run_reference(ref_game, reference_steps)
         best_ref = min(best_ref, time.perf_counter() - t0)
     ref_rate = reference_steps / best_ref
-    wide_result = wide_lane_rate(games, steps, repeats) if wide else None
+    wide_result = wide_lane_rate(games, steps, repeats, controller) if wide else None
     return {
         "game": "PEG_random (3 pursuers, 1 evader, 10 obstacles, dt 5 ms, full model)",
+        "controller": controller,
         "wide_scenario_steps_per_s": wide_result[0] if wide_result else None,
         "wide_first_call_s": wide_result[1] if wide_result else None,
         "wide_requested": wide,
@@ -156,14 +165,14 @@ def format_bench(r: dict) -> str:
     """The benchmark as a small table."""
     return "\n".join(
         [
-            f"game: {r['game']}",
+            f"game: {r['game']}, controller kind {r.get('controller', 'modified')!r}",
             f"threads: {r['threads']} (cpus: {r['cpus']})",
             "| engine | scenario-steps/s | measured on |",
             "|---|---|---|",
-            f"| compiled batch, lane-major (numba, mesc.lanes) | {r['engine_scenario_steps_per_s'] / 1e6:.2f} M | {r['engine_games']} games x {r['engine_steps']} steps, best of 3 |",
-            f"| compiled batch, per game (numba, mesc.engine) | {r['per_game_scenario_steps_per_s'] / 1e6:.2f} M | the same games |",
+            f"| compiled driver, blocks of up to 64 games (mesc.driver) | {r['engine_scenario_steps_per_s'] / 1e6:.2f} M | {r['engine_games']} games x {r['engine_steps']} steps, best of 3 |",
+            f"| compiled driver, blocks of one game | {r['per_game_scenario_steps_per_s'] / 1e6:.2f} M | the same games |",
             f"| plain-Python loop (mesc.reference) | {r['reference_scenario_steps_per_s'] / 1e3:.2f} k | 1 game x {r['reference_steps']} steps |",
-            f"| ratio (lane-major / plain Python) | {r['ratio']:.0f}x | same process, same run |",
+            f"| ratio (blocks of 64 / plain Python) | {r['ratio']:.0f}x | same process, same run |",
             *_wide_rows(r),
             f"first call (compile or cache load, plus one run): {r['first_call_s']:.1f} s",
             *(

@@ -114,6 +114,12 @@ def _build() -> argparse.ArgumentParser:
         help="also measure the lane-major loop with 512-bit vectors (AVX-512 CPUs), in a child "
         "process with NUMBA_CPU_FEATURES set; see docs/montecarlo.md#speed",
     )
+    be.add_argument(
+        "--controller",
+        default="modified",
+        metavar="KIND",
+        help="controller kind of the games (any registered kind; default: modified)",
+    )
     return parser
 
 
@@ -219,6 +225,12 @@ def _summarize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _kind(name: str) -> str:
+    from .controllers import get_controller
+
+    return get_controller(name, where="--controller").name
+
+
 def _bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, run_bench
 
@@ -229,6 +241,7 @@ def _bench(args: argparse.Namespace) -> int:
                 steps=args.steps,
                 reference_steps=args.reference_steps,
                 wide=args.wide_vectors,
+                controller=_kind(args.controller),
             )
         )
     )

@@ -205,7 +205,7 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
     bsz, n_r, n_p, n_e = batch.size, batch.n_robots, batch.n_pursuers, batch.n_evaders
     n_o = batch.n_obstacles
     n_rec = n_steps // record_every + 1 if record_every else 0
-    rb = bsz if record_every else 0
+    rb = bsz
     rec = Record(
         int(record_every),
         np.full((rb, n_rec, n_r, 6), np.nan),
@@ -369,34 +369,85 @@ class Stepper:
 # ---------------------------------------------------------------- NumPy-level helpers
 
 
-def esc_gradient_now(pursuers, target, obstacles, esc) -> np.ndarray:
-    """``grad_{x^i} J`` of eq. (30)-(31) at the given positions, shape ``(N, 2)``, from the
-    engine's own :func:`mesc.esc.esc_gradient` on a block of one game."""
-    from .params import AutopilotParams, RobotParams, SimulationParams, pack
+def _block_at(positions, n_p, obstacles, obstacle_radius, group, esc, robot, velocity):
+    """A block of one game with robots at ``positions`` (R, 2) at rest, evaders commanding
+    ``velocity`` (E, 2), obstacles at ``obstacles`` (K, 2), observed at t = 0."""
+    from .params import AutopilotParams, RobotParams, SimulationParams, pack, pack_fields
 
-    x = np.asarray(pursuers, dtype=float).reshape(-1, 2)
+    x = np.asarray(positions, dtype=float).reshape(-1, 2)
+    n_r = len(x)
+    n_e = n_r - n_p
     obs = np.zeros((0, 2)) if obstacles is None else np.asarray(obstacles, float).reshape(-1, 2)
-    n_p, n_o = len(x), len(obs)
-    state = np.zeros((1, n_p + 1, 6))
-    state[0, :n_p, :2] = x
-    state[0, n_p, :2] = np.asarray(target, dtype=float)
+    n_o = len(obs)
+    rad = np.ones(n_o) if obstacle_radius is None else np.broadcast_to(obstacle_radius, (n_o,))
+    grp = np.zeros(n_p, dtype=np.int64) if group is None else np.asarray(group, dtype=np.int64)
+    vel = np.zeros((n_e, 2)) if velocity is None else np.asarray(velocity, float).reshape(n_e, 2)
+    state = np.zeros((1, n_r, 6))
+    state[0, :, :2] = x
+    spec = get_controller(esc.kind)
     p = pack(
-        RobotParams(), AutopilotParams(), esc, SimulationParams(),
-        ignores_range=get_controller(esc.kind).ignores_range,
+        robot or RobotParams(), AutopilotParams(), esc, SimulationParams(),
+        ignores_range=spec.ignores_range,
     )  # fmt: skip
+    kp = pack_fields(esc.options)
+    n_m = n_e + n_o
+    sched_v = np.zeros((1, n_m, 1, 2))
+    sched_v[0, :n_e, 0] = vel
     G = Games(
-        state, np.zeros((1, n_p), dtype=np.int64), p[None], np.zeros((1, 1)),
-        np.zeros((1, 1 + n_o), dtype=np.int64), np.zeros((1, 1 + n_o, 3)),
-        np.zeros((1, 1 + n_o, 1, 2)), np.zeros((1, 1 + n_o), dtype=np.int64),
-        np.zeros((1, 1 + n_o, 1)), np.zeros((1, 1 + n_o, 1, 2)),
-        np.ones((1, 1 + n_o), dtype=np.int64), obs[None].copy(), np.ones((1, n_o)),
+        state, grp[None].copy(), p[None], kp[None], np.zeros((1, n_m), dtype=np.int64),
+        np.zeros((1, n_m, 3)), np.zeros((1, n_m, 1, 2)), np.zeros((1, n_m), dtype=np.int64),
+        np.zeros((1, n_m, 1)), sched_v, np.ones((1, n_m), dtype=np.int64), obs[None].copy(),
+        np.array(rad, dtype=float)[None].copy(),
     )  # fmt: skip
-    S, W = make_block(G, np.array([0]), 1, 1, 1.0, 1.0)
-    _gradient_block(S, W, n_p)
+    S, W = make_block(G, np.array([0]), n_e, spec.state_size, 1.0, 1.0)
+    return G, S, W, n_e
+
+
+def controller_command(
+    esc, positions, n_pursuers: int, obstacles=None, *, obstacle_radius=None, group=None,
+    robot=None, evader_velocity=None,
+) -> np.ndarray:  # fmt: skip
+    """What the controller kind of ``esc`` commands at the given positions, ``(P, 2)``
+    (m/s, before the speed limit), computed by the kind's own stage on a block of one game.
+
+    Parameters
+    ----------
+    esc : EscParams
+        The controller (kind and parameters).
+    positions : array_like, shape (R, 2)
+        Robot positions (m): ``n_pursuers`` pursuers, then the evaders (all at rest).
+    obstacles : array_like, shape (K, 2), optional
+        Obstacle centres (m), radii ``obstacle_radius`` (default 1 m).
+    group : array_like of int, shape (P,), optional
+        Evader index each pursuer chases (default all 0).
+    robot : RobotParams, optional
+        Robot sizes (the default robot).
+    evader_velocity : array_like, shape (E, 2), optional
+        The evaders' commands (the feed-forward of ``target_velocity = "command"``).
+    """
+    G, S, W, n_e = _block_at(
+        positions, n_pursuers, obstacles, obstacle_radius, group, esc, robot, evader_velocity
+    )
+    observe, _, _, commands = compiled(esc.kind)
+    observe(S, W, G, n_pursuers, n_e, 0)
+    commands(S, W, G, n_pursuers, n_e, True, esc.target_velocity == "measured",
+             np.zeros((n_e, 2, 1)))  # fmt: skip
+    return np.stack([S.ux[:n_pursuers, 0], S.uy[:n_pursuers, 0]], axis=1)
+
+
+def esc_gradient_now(pursuers, target, obstacles, esc, group=None) -> np.ndarray:
+    """``grad_{x^i} J`` of eq. (30)-(31) at the given positions, shape ``(N, 2)``, from the
+    engine's own :func:`mesc.esc.esc_gradient` on a block of one game.  ``target`` (2,) is
+    one evader, or (E, 2) several with ``group`` (N,) the evader each pursuer chases."""
+    x = np.asarray(pursuers, dtype=float).reshape(-1, 2)
+    tg = np.asarray(target, dtype=float).reshape(-1, 2)
+    n_p = len(x)
+    G, S, W, n_e = _block_at(np.vstack([x, tg]), n_p, obstacles, None, group, esc, None, None)
+    _gradient_block(S, W, n_p, n_e)
     return np.stack([W.gx[:, 0], W.gy[:, 0]], axis=1)
 
 
 @jit
-def _gradient_block(S, W, n_p):
-    stg.sense(S, W, n_p, 1)
-    esc_gradient(S, W, n_p, 1)
+def _gradient_block(S, W, n_p, n_e):
+    stg.sense(S, W, n_p, n_e)
+    esc_gradient(S, W, n_p, n_e)

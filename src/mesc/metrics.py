@@ -47,6 +47,25 @@ def distance_series(result, b: int = 0) -> dict[str, np.ndarray]:
     }
 
 
+def formation_errors(
+    pos: np.ndarray, group: np.ndarray, n_p: int, delta_it: float, delta_ij: float
+) -> np.ndarray:
+    """Each pursuer's formation error (m), ``(P,)``: ``|d_target - delta_it|`` plus, if it
+    has fellows in its group (the pursuers chasing the same evader), ``|d_nearest fellow -
+    delta_ij|`` (the encirclement test's distances, docs/interpretation.md section 8).
+
+    ``pos`` (R, 2) positions (pursuers first), ``group`` (P,) evader index per pursuer.
+    """
+    err = np.zeros(n_p)
+    for i in range(n_p):
+        err[i] = abs(float(np.linalg.norm(pos[i] - pos[n_p + group[i]])) - delta_it)
+        fellows = [j for j in range(n_p) if j != i and group[j] == group[i]]
+        if fellows:
+            near = min(float(np.linalg.norm(pos[i] - pos[j])) for j in fellows)
+            err[i] += abs(near - delta_ij)
+    return err
+
+
 def _opt(x: float) -> float | None:
     return None if not math.isfinite(x) else float(x)
 

@@ -21,17 +21,6 @@ from .errors import MescError, ScenarioError
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
 from .world import Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule
 
-#: Controller kinds as written in files ("esc" standard, "mesc" modified) -> EscParams.kind.
-CONTROLLER_KINDS = {
-    "esc": "standard",
-    "mesc": "modified",
-    "robust": "robust",
-    "true_esc": "true_esc",
-    "standard": "standard",
-    "modified": "modified",
-}
-_FILE_KIND = {"standard": "esc", "modified": "mesc", "robust": "robust", "true_esc": "true_esc"}
-
 _TOP = {
     "name",
     "kind",
@@ -48,26 +37,11 @@ _TOP = {
 }
 _SIM = {f.name for f in fields(SimulationParams)} | {"seed"}
 _ROBOT = {f.name for f in fields(RobotParams)}
-_ESC = {f.name for f in fields(EscParams)}
+_ESC = {f.name for f in fields(EscParams)} - {"options"}
 _AP = {f.name for f in fields(AutopilotParams)}
-_CONTROLLER = _ESC | _AP
 _PURSUER = {"position", "heading", "speed", "target"}
-_EVADER = {
-    "position",
-    "heading",
-    "speed",
-    "velocity",
-    "schedule",
-    "waypoints",
-    "flee",
-    "random_walk",
-}
-_STRATEGY_KEYS = {
-    "waypoints": {"points", "speed", "reach", "loop"},
-    "flee": {"speed", "range", "gain"},
-    "random_walk": {"speed", "period", "turn"},
-}
-_OBSTACLE = {"position", "radius", "velocity"}
+_EVADER = {"position", "heading", "speed", "velocity", "schedule"}  # + the strategies
+_OBSTACLE = {"position", "radius", "velocity", "schedule"}
 _RANDOM = {f.name for f in fields(RandomSpec)}
 _ALLOCATION = {"rule", "period"}
 
@@ -121,10 +95,12 @@ class _Ctx:
         return value
 
 
-def _params(ctx: _Ctx, cls, table: dict, path: str, inf_ok: set[str] = frozenset()):
-    kwargs = {}
+def _params(
+    ctx: _Ctx, cls, table: dict, path: str, inf_ok: set[str] = frozenset(), **extra: Any
+):
+    kwargs: dict[str, Any] = dict(extra)
     for f in fields(cls):
-        if f.name not in table:
+        if f.name not in table or f.name in extra:
             continue
         value = table[f.name]
         if f.type in ("float", float):
@@ -162,30 +138,130 @@ def _schedule(ctx: _Ctx, value: Any, path: str) -> Schedule:
     return Schedule(tuple(times), tuple(vels))
 
 
-def _strategy(ctx: _Ctx, kind: str, table: Any, path: str):
-    from .evaders import Flee, RandomWalk, Waypoints
+def _from_table(ctx: _Ctx, cls, table: Any, path: str):
+    """A parameter dataclass from a table, each field read by its annotation (float, int,
+    bool, str, a list of [x, y]); required fields must be there; the dataclass validates."""
+    import dataclasses
 
-    ctx.keys(table, _STRATEGY_KEYS[kind], path)
-    if "speed" not in table:
-        raise ctx.fail(f"{path}.speed", "is missing (m/s)")
-    kw: dict[str, Any] = {"speed": ctx.number(table["speed"], f"{path}.speed", positive=True)}
-    if kind == "waypoints":
-        pts = table.get("points")
-        if not isinstance(pts, list) or not pts:
-            raise ctx.fail(f"{path}.points", f"must be a non-empty list of [x, y], got {pts!r}")
-        kw["points"] = tuple(ctx.vec2(p, f"{path}.points[{k}]") for k, p in enumerate(pts))
-        if "reach" in table:
-            kw["reach"] = ctx.number(table["reach"], f"{path}.reach", positive=True)
-        if "loop" in table:
-            if not isinstance(table["loop"], bool):
-                raise ctx.fail(f"{path}.loop", f"must be true or false, got {table['loop']!r}")
-            kw["loop"] = table["loop"]
-        return Waypoints(**kw)
-    names = ("range", "gain") if kind == "flee" else ("period", "turn")
-    for n in names:
-        if n in table:
-            kw[n] = ctx.number(table[n], f"{path}.{n}", positive=True)
-    return Flee(**kw) if kind == "flee" else RandomWalk(**kw)
+    ctx.keys(table, {f.name for f in fields(cls)}, path)
+    kw: dict[str, Any] = {}
+    for f in fields(cls):
+        if f.name not in table:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ctx.fail(f"{path}.{f.name}", "is missing")
+            continue
+        value, where = table[f.name], f"{path}.{f.name}"
+        kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+        if kind == "float":
+            kw[f.name] = ctx.number(value, where, allow_inf=True)
+        elif kind == "int":
+            kw[f.name] = ctx.integer(value, where)
+        elif kind == "bool":
+            if not isinstance(value, bool):
+                raise ctx.fail(where, f"must be true or false, got {value!r}")
+            kw[f.name] = value
+        elif kind == "str":
+            kw[f.name] = ctx.text(value, where)
+        elif kind.startswith("tuple[tuple[float, float]"):
+            if not isinstance(value, list) or not value:
+                raise ctx.fail(where, f"must be a non-empty list of [x, y], got {value!r}")
+            kw[f.name] = tuple(ctx.vec2(v, f"{where}[{k}]") for k, v in enumerate(value))
+        else:
+            kw[f.name] = value
+    try:
+        return cls(**kw)
+    except MescError as exc:
+        import re
+
+        # the dataclass names its field (`flee.speed`): name it by its place in the file
+        names = {f.name for f in fields(cls)}
+        msg = re.sub(
+            r"`[\w.\[\]]*?\.?(\w+)`",
+            lambda m: f"`{path}.{m.group(1)}`" if m.group(1) in names else m.group(0),
+            str(exc),
+            count=1,
+        )
+        raise ScenarioError(f"{ctx.source}: {msg}") from None
+
+
+def _strategy(ctx: _Ctx, kind: str, table: Any, path: str):
+    from .evaders import strategy_named
+
+    return _from_table(ctx, strategy_named(kind).params, table, path)
+
+
+def _motion(ctx: _Ctx, e: dict, path: str, what: str):
+    """A mover's strategy and schedule (evaders and obstacles alike)."""
+    from .evaders import strategies, strategy_named
+
+    kinds = [k for k in strategies() if k in e]
+    if len(kinds) > 1:
+        raise ctx.fail(
+            path, f"may have one strategy ({', '.join(strategies())}), got {', '.join(kinds)}"
+        )
+    strategy = _strategy(ctx, kinds[0], e[kinds[0]], f"{path}.{kinds[0]}") if kinds else None
+    needs_motion = not kinds or strategy_named(kinds[0]).uses_motion
+    if what == "evader" and needs_motion and ("velocity" in e) == ("schedule" in e):
+        raise ctx.fail(
+            path,
+            "must give exactly one of `velocity = [vx, vy]` or `schedule = [[t, vx, vy], ...]`",
+        )
+    if what == "obstacle" and "velocity" in e and "schedule" in e:
+        raise ctx.fail(path, "takes `velocity = [vx, vy]` or `schedule = [[t, vx, vy], ...]`, not both")
+    if not needs_motion and ("velocity" in e or "schedule" in e):
+        raise ctx.fail(path, f"with `{kinds[0]}` takes no `velocity` or `schedule`")
+    if "velocity" in e:
+        motion = Schedule.constant(ctx.vec2(e["velocity"], f"{path}.velocity"))
+    elif "schedule" in e:
+        motion = _schedule(ctx, e["schedule"], f"{path}.schedule")
+    else:
+        motion = Schedule.constant((0.0, 0.0))
+    return strategy, motion
+
+
+def _controller(ctx: _Ctx, table: Any):
+    """The ``[controller]`` table: the kind, the shared potentials, the kind's own fields
+    (checked against its registered dataclass) and the autopilot gains."""
+    from .controllers import get_controller, kinds, owners_of
+
+    if not isinstance(table, dict):
+        raise ctx.fail("controller", f"must be a table, got {table!r}")
+    ctl = dict(table)
+    kind = "modified"
+    if "kind" in ctl:
+        k = ctx.text(ctl["kind"], "controller.kind")
+        try:
+            kind = get_controller(k).name
+        except MescError:
+            raise ctx.fail(
+                "controller.kind",
+                f"must be a registered controller kind ({', '.join(map(repr, kinds()))}; "
+                f"'esc' = standard, 'mesc' = modified), got {k!r}",
+            ) from None
+        ctl["kind"] = kind
+    spec = get_controller(kind)
+    own = {f.name for f in fields(spec.params)}
+    for key in ctl:
+        if key in _ESC or key in _AP or key in own:
+            continue
+        others = owners_of(key)
+        if others:
+            raise ScenarioError(
+                f"{ctx.source}: `controller.{key}` is a parameter of controller kind "
+                f"{', '.join(map(repr, others))}, not of {kind!r}; remove it, or set "
+                "`controller.kind` to that kind (since mesc 0.2 a kind's own parameters are "
+                "accepted with that kind only)"
+            )
+    ctx.keys(ctl, _ESC | _AP | own, "controller")
+    options = _from_table(ctx, spec.params, {k: v for k, v in ctl.items() if k in own}, "controller")
+    esc = _params(
+        ctx, EscParams, {k: v for k, v in ctl.items() if k in _ESC}, "controller",
+        {"d_range", "r_obs"}, options=options,
+    )  # fmt: skip
+    autopilot = _params(
+        ctx, AutopilotParams, {k: v for k, v in ctl.items() if k in _AP}, "controller"
+    )
+    return esc, autopilot
 
 
 def _array(ctx: _Ctx, doc: dict, key: str) -> list:
@@ -218,26 +294,7 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
         "robot",
         {"speed_limit", "turn_rate_limit"},
     )
-    ctl = dict(ctx.keys(doc.get("controller", {}), _CONTROLLER, "controller"))
-    if "kind" in ctl:
-        k = ctx.text(ctl["kind"], "controller.kind")
-        if k not in CONTROLLER_KINDS:
-            raise ctx.fail(
-                "controller.kind",
-                "must be one of 'esc' (standard), 'mesc' (modified), 'robust' or 'true_esc',"
-                f" got {k!r}",
-            )
-        ctl["kind"] = CONTROLLER_KINDS[k]
-    esc = _params(
-        ctx,
-        EscParams,
-        {k: v for k, v in ctl.items() if k in _ESC},
-        "controller",
-        {"d_range", "r_obs"},
-    )
-    autopilot = _params(
-        ctx, AutopilotParams, {k: v for k, v in ctl.items() if k in _AP}, "controller"
-    )
+    esc, autopilot = _controller(ctx, doc.get("controller", {}))
 
     rnd_t = doc.get("random")
     drawn: set[int] = set()
@@ -297,32 +354,12 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
     evaders = []
     for j, e in enumerate(_array(ctx, doc, "evaders")):
         path = f"evaders[{j}]"
-        ctx.keys(e, _EVADER, path)
+        from .evaders import strategies
+
+        ctx.keys(e, _EVADER | set(strategies()), path)
         if "position" not in e:
             raise ctx.fail(f"{path}.position", "is missing (give [x, y])")
-        strategy = None
-        kinds = [k for k in _STRATEGY_KEYS if k in e]
-        if len(kinds) > 1:
-            raise ctx.fail(
-                path,
-                f"may have one strategy (waypoints, flee or random_walk), got {', '.join(kinds)}",
-            )
-        if kinds:
-            strategy = _strategy(ctx, kinds[0], e[kinds[0]], f"{path}.{kinds[0]}")
-        needs_motion = not kinds or kinds[0] == "flee"
-        if needs_motion and ("velocity" in e) == ("schedule" in e):
-            raise ctx.fail(
-                path,
-                "must give exactly one of `velocity = [vx, vy]` or `schedule = [[t, vx, vy], ...]`",
-            )
-        if not needs_motion and ("velocity" in e or "schedule" in e):
-            raise ctx.fail(path, f"with `{kinds[0]}` takes no `velocity` or `schedule`")
-        if "velocity" in e:
-            motion = Schedule.constant(ctx.vec2(e["velocity"], f"{path}.velocity"))
-        elif "schedule" in e:
-            motion = _schedule(ctx, e["schedule"], f"{path}.schedule")
-        else:
-            motion = Schedule.constant((0.0, 0.0))
+        strategy, motion = _motion(ctx, e, path, "evader")
         heading = ctx.number(e["heading"], f"{path}.heading") if "heading" in e else None
         try:
             evaders.append(
@@ -339,16 +376,23 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
     obstacles = []
     for k, o in enumerate(_array(ctx, doc, "obstacles")):
         path = f"obstacles[{k}]"
-        ctx.keys(o, _OBSTACLE, path)
+        from .evaders import strategies
+
+        ctx.keys(o, _OBSTACLE | set(strategies()), path)
         if "position" not in o:
             raise ctx.fail(f"{path}.position", "is missing (give [x, y])")
-        obstacles.append(
-            Obstacle(
-                ctx.vec2(o["position"], f"{path}.position"),
-                ctx.number(o.get("radius", 1.0), f"{path}.radius", positive=True),
-                ctx.vec2(o.get("velocity", [0.0, 0.0]), f"{path}.velocity"),
+        strategy, motion = _motion(ctx, o, path, "obstacle")
+        try:
+            obstacles.append(
+                Obstacle(
+                    ctx.vec2(o["position"], f"{path}.position"),
+                    ctx.number(o.get("radius", 1.0), f"{path}.radius", positive=True),
+                    motion=motion,
+                    strategy=strategy,
+                )
             )
-        )
+        except MescError as exc:
+            raise ScenarioError(f"{source}: {exc}") from None
     al_t = ctx.keys(doc.get("allocation", {}), _ALLOCATION, "allocation")
     rule = ctx.text(al_t.get("rule", "fixed"), "allocation.rule")  # Allocation checks the value
     period = ctx.number(
@@ -387,6 +431,30 @@ def load_scenario(path: str | Path) -> Scenario:
     return loads(text, str(path))
 
 
+def _motion_rows(mover, static_ok: bool = False) -> dict:
+    """A mover's schedule and strategy as file rows (inverse of :func:`_motion`)."""
+    from dataclasses import asdict
+
+    from .evaders import strategy_of
+
+    row: dict[str, Any] = {}
+    strategy = strategy_of(mover.strategy)
+    m = mover.motion
+    if strategy is None or strategy.uses_motion:
+        if len(m.times) == 1 and m.times[0] == 0.0:
+            if not (static_ok and m.velocities[0] == (0.0, 0.0)):
+                row["velocity"] = list(m.velocities[0])
+        else:
+            row["schedule"] = [[t, *v] for t, v in zip(m.times, m.velocities, strict=True)]
+    if strategy is not None:
+        table = asdict(mover.strategy)
+        for key, value in table.items():
+            if isinstance(value, (tuple, list)):
+                table[key] = [list(v) if isinstance(v, (tuple, list)) else v for v in value]
+        row[strategy.name] = table
+    return row
+
+
 def to_document(sc: Scenario) -> dict:
     """The TOML document (a dict) of a scenario; ``parse_scenario`` inverts it."""
     doc: dict[str, Any] = {"name": sc.name, "kind": sc.kind}
@@ -394,36 +462,22 @@ def to_document(sc: Scenario) -> dict:
         doc["description"] = sc.description
     doc["simulation"] = {**sc.simulation.to_dict(), "seed": sc.seed}
     doc["robot"] = sc.robot.to_dict()
+    from .controllers import file_name
+
     ctl = sc.controller.to_dict()
-    ctl["kind"] = _FILE_KIND[ctl["kind"]]
+    ctl["kind"] = file_name(ctl["kind"])
     doc["controller"] = {**ctl, **sc.autopilot.to_dict()}
     doc["pursuers"] = [
         {"position": list(p.position), "heading": p.heading, "speed": p.speed, "target": p.target}
         for p in sc.pursuers
     ]
-    evs = []
-    for e in sc.evaders:
-        row: dict[str, Any] = {"position": list(e.position), "heading": e.heading, "speed": e.speed}
-        kind = {"Waypoints": "waypoints", "Flee": "flee", "RandomWalk": "random_walk"}.get(
-            type(e.strategy).__name__
-        )
-        if kind is None or kind == "flee":
-            if len(e.motion.times) == 1 and e.motion.times[0] == 0.0:
-                row["velocity"] = list(e.motion.velocities[0])
-            else:
-                row["schedule"] = [
-                    [t, *v] for t, v in zip(e.motion.times, e.motion.velocities, strict=True)
-                ]
-        if kind is not None:
-            table = dict(e.strategy.__dict__)
-            if kind == "waypoints":
-                table["points"] = [list(p) for p in table["points"]]
-            row[kind] = table
-        evs.append(row)
-    doc["evaders"] = evs
+    doc["evaders"] = [
+        {"position": list(e.position), "heading": e.heading, "speed": e.speed, **_motion_rows(e)}
+        for e in sc.evaders
+    ]
     if sc.obstacles:
         doc["obstacles"] = [
-            {"position": list(o.position), "radius": o.radius, "velocity": list(o.velocity)}
+            {"position": list(o.position), "radius": o.radius, **_motion_rows(o, static_ok=True)}
             for o in sc.obstacles
         ]
     if sc.allocation != Allocation():

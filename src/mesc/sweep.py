@@ -43,7 +43,10 @@ def game_seed(seed: int, index: int) -> int:
 
 def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
     """``sc`` with one parameter changed, ``key`` like ``"controller.k_at"`` or ``"robot.speed_limit"``."""
-    from .scenario_file import _AP, _ESC, CONTROLLER_KINDS
+    from dataclasses import fields
+
+    from .controllers import get_controller
+    from .scenario_file import _AP, _ESC
 
     section, _, name = key.partition(".")
     if section not in VARIABLE_SECTIONS or not name:
@@ -61,14 +64,11 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
             return sc.replace(robot=sc.robot.replace(**{name: float(value)}))
         if name in _AP:
             return sc.replace(autopilot=sc.autopilot.replace(**{name: float(value)}))
-        if name in _ESC:
+        own = {f.name for f in fields(sc.controller.options)}
+        if name in _ESC or name in own:
             if name == "kind":
-                if value not in CONTROLLER_KINDS:
-                    raise ParameterError(
-                        f"`{key}` must be one of {', '.join(map(repr, CONTROLLER_KINDS))}, "
-                        f"got {value!r}"
-                    )
-                return sc.replace(controller=sc.controller.replace(kind=CONTROLLER_KINDS[value]))
+                kind = get_controller(str(value), where=key).name
+                return sc.replace(controller=sc.controller.replace(kind=kind))
             return sc.replace(
                 controller=sc.controller.replace(
                     **{name: float(value) if not isinstance(value, str) else value}

@@ -128,6 +128,13 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
     return ds
 
 
+def to_pandas(result, b: int = 0):
+    """Game ``b``'s robot trajectories as a long :class:`pandas.DataFrame` (time, robot)."""
+    ds = to_dataset(result, b, result.scenario(b))
+    names = [k for k, v in ds.data_vars.items() if v.dims == ("time", "robot")]
+    return ds[names].to_dataframe()
+
+
 def save_dataset(ds, path: str | Path) -> None:
     """Write a trajectory dataset as NetCDF (SciPy engine, NetCDF-3 64-bit offset)."""
     ds.to_netcdf(path, engine="scipy", format="NETCDF3_64BIT")

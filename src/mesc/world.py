@@ -122,11 +122,13 @@ class Obstacle:
         object.__setattr__(self, "radius", r)
         if self.motion is None:
             object.__setattr__(self, "motion", Schedule.constant(self.velocity))
-        elif self.velocity != (0.0, 0.0):
+        elif self.velocity != (0.0, 0.0) and self.motion != Schedule.constant(self.velocity):
             raise ScenarioError(
                 f"an obstacle takes `velocity` or `motion`, not both, got {self.velocity!r} "
                 f"and {self.motion!r}"
             )
+        elif len(self.motion.times) == 1:  # a constant motion is its velocity
+            object.__setattr__(self, "velocity", self.motion.velocities[0])
         strategy = strategy_of(self.strategy)
         if (
             strategy is not None

@@ -11,13 +11,14 @@ See ``docs/envs.md``.
 from __future__ import annotations
 
 from .parallel import parallel_env
-from .policies import MescPolicy, MotionPolicy, RandomPolicy, default_policies
+from .policies import KindPolicy, MescPolicy, MotionPolicy, RandomPolicy, default_policies
 
 __all__ = [
     "MescPolicy",
     "MotionPolicy",
     "PursuitEnv",
     "RandomPolicy",
+    "KindPolicy",
     "default_policies",
     "parallel_env",
 ]

@@ -44,14 +44,15 @@ def evader_size(n_p: int, n_o: int) -> int:
 
 def observe(stepper, last_cmd: np.ndarray) -> list[np.ndarray]:
     """Observation of every robot (engine order: pursuers, then evaders)."""
-    from ..params import P_DRANGE, P_ROBS
+    from ..params import ROW
 
     st = stepper.named_state()
     x, y = st["x"], st["y"]
     vx, vy = st["vx"], st["vy"]
     n_p, n_r = stepper.n_p, stepper.n_r
     obs_c = stepper.obstacles_now()
-    drange2, robs2 = stepper.p[P_DRANGE], stepper.p[P_ROBS]
+    drange2, robs2 = stepper.p[ROW.d_range2], stepper.p[ROW.r_obs2]
+    target = stepper.target
     out = []
     for r in range(n_r):
         parts = [
@@ -70,7 +71,7 @@ def observe(stepper, last_cmd: np.ndarray) -> list[np.ndarray]:
             mates = list(range(n_p))
         for j in mates:
             dx, dy = x[j] - x[r], y[j] - y[r]
-            same = r >= n_p or stepper.target[j] == stepper.target[r]
+            same = r >= n_p or target[j] == target[r]
             seen = dx * dx + dy * dy < (drange2 if same else robs2)
             parts += [dx, dy, vx[j], vy[j], 1.0] if seen else [0.0, 0.0, 0.0, 0.0, 0.0]
         for k in range(obs_c.shape[0]):

@@ -25,7 +25,7 @@ import os
 
 import numpy as np
 
-from ..errors import ParameterError, ScenarioError
+from ..errors import ParameterError
 from ..world import Scenario
 from . import layout
 from .core import GameStepper
@@ -65,11 +65,6 @@ class MescParallelEnv:
         encircle_tolerance: tuple[float, float] = (1.0, 0.25),
     ) -> None:
         self.template = _load(scenario)
-        if self.template.allocation.rule != "fixed":
-            raise ScenarioError(
-                "the environments need fixed targets (`allocation.rule` = 'fixed'), got "
-                f"{self.template.allocation.rule!r}"
-            )
         if self.template.kind != "game":
             raise ParameterError(
                 f"`scenario` must be a game (kind = 'game'), got kind {self.template.kind!r}"
@@ -153,14 +148,14 @@ class MescParallelEnv:
         self.scenario_now = self.template.realize(seed)
         self._stepper = GameStepper(self.scenario_now, self.encircle_tolerance)
         st = self._stepper
-        self._last_cmd = np.zeros((st.n_r, 2))
-        from ..esc import clip_speed
-        from .policies import strategy_command
+        from ..stages import clip_speed
 
-        for j in range(len(self.scenario_now.evaders)):
-            # what the evader's strategy commands at t = 0 (a scratch waypoint counter)
-            u = strategy_command(self, j, np.zeros(1, dtype=np.int64))
-            self._last_cmd[st.n_p + j] = clip_speed(u[0], u[1], self.scenario_now.robot.speed_limit)
+        # what the evaders' motions command at t = 0, as observed "latest command"
+        base = st.baseline()
+        vmax = self.scenario_now.robot.speed_limit
+        self._last_cmd = np.zeros((st.n_r, 2))
+        for r in range(st.n_p, st.n_r):
+            self._last_cmd[r] = clip_speed(base[r, 0], base[r, 1], vmax)
         self.agents = list(self.possible_agents)
         self._done_bonus = False
         self._done_contact = False
@@ -171,18 +166,13 @@ class MescParallelEnv:
         return {a: obs[i] for i, a in enumerate(self.possible_agents) if a in self.agents}
 
     def _errors(self) -> np.ndarray:
-        st = self._stepper.named_state()
-        n_p = self._stepper.n_p
-        x = np.stack([st["x"], st["y"]], axis=1)
+        from ..metrics import formation_errors
+
         c = self.scenario_now.controller
-        err = np.zeros(n_p)
-        for i in range(n_p):
-            t = n_p + self._stepper.target[i]
-            err[i] = abs(np.linalg.norm(x[i] - x[t]) - c.delta_it)
-            if n_p > 1:
-                near = min(np.linalg.norm(x[i] - x[j]) for j in range(n_p) if j != i)
-                err[i] += abs(near - c.delta_ij)
-        return err
+        st = self._stepper
+        return formation_errors(
+            st.state[:, :2], st.target, st.n_p, c.delta_it, c.delta_ij
+        )
 
     def step(self, actions: dict):
         if self._stepper is None:

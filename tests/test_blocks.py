@@ -1,11 +1,12 @@
-"""The lane-major loop (mesc.lanes) gives the per-game kernel's numbers, bit for bit."""
+"""The driver's contract: lane ``l`` of a block gives what the same game gives alone, bit
+for bit (mesc.stages), whatever the block size and the games beside it."""
 
 import numpy as np
 import pytest
 
 from mesc.engine import simulate
+from mesc.driver import BLOCK as LANES
 from mesc.errors import ParameterError, ScenarioError
-from mesc.lanes import LANES, eligible
 from mesc.scenario_file import shipped
 from mesc.sweep import game_seed
 from mesc.world import Batch
@@ -24,8 +25,8 @@ def _games(n, duration, seed=0, **sim):
 
 def _same(games):
     batch = Batch.from_scenarios(games)
-    a = simulate(batch, check=False, lanes=False)
-    b = simulate(batch, check=False, lanes=True)
+    a = simulate(batch, check=False, block=1)  # every game alone: a block of one
+    b = simulate(batch, check=False, block=LANES)
     for name in FIELDS:
         x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
         if x.dtype == np.float64:  # bit patterns: -0.0 is not 0.0, NaN payloads count
@@ -77,19 +78,23 @@ def test_measured_target_velocity_full_model():
     _same(games)
 
 
-def test_what_the_lanes_do_not_cover_falls_back_or_is_refused():
-    """Recording, strategies, other controller kinds: the per-game kernel; lanes=True raises."""
-    games = _games(4, 1.0)
-    batch = Batch.from_scenarios(games)
-    assert eligible(batch, 0)
-    assert not eligible(batch, 1)
-    robust = Batch.from_scenarios(
-        [g.replace(controller=g.controller.replace(kind="robust")) for g in games]
-    )
-    assert not eligible(robust, 0)
-    with pytest.raises(ParameterError, match="lanes=True"):
-        simulate(robust, record_every=0, lanes=True)
-    simulate(robust, record_every=0)  # runs, per game
+def test_every_kind_and_recording_in_blocks():
+    """Recording, strategies and every controller kind run in blocks, lane = game alone;
+    a batch mixing kinds runs each kind's driver on its games."""
+    from mesc.controllers import kinds
+
+    games = _games(6, 3.0)
+    mixed = [
+        g.replace(controller=g.controller.replace(kind=kinds()[i % len(kinds())]))
+        for i, g in enumerate(games * 2)
+    ]
+    res = _same(mixed)
+    assert np.isfinite(res.final_state).all()
+    rec = simulate(Batch.from_scenarios(mixed), check=False, record_every=50, block=LANES)
+    alone = simulate(mixed[3], check=False, record_every=50)
+    np.testing.assert_array_equal(rec.state[3].view(np.uint64), alone.state[0].view(np.uint64))
+    with pytest.raises(ParameterError, match="block"):
+        simulate(games[0], block=LANES + 1)
 
 
 @pytest.mark.parametrize(("n_p", "n_o"), [(1, 0), (2, 0), (5, 2)])
@@ -113,18 +118,17 @@ def test_robot_and_obstacle_counts(n_p, n_o):
     _same(games)
 
 
-def test_mixed_target_velocity_runs_game_by_game_with_the_same_numbers():
-    """`target_velocity` is read once per block: a batch mixing it is not covered, and the
-    automatic choice gives the per-game numbers."""
+def test_mixed_target_velocity_runs_in_groups_with_the_same_numbers():
+    """`target_velocity` is read once per block: a batch mixing it runs in groups, and
+    each game gives its numbers alone."""
     games = _games(16, 10.0, seed=4)
     games = [
         g.replace(controller=g.controller.replace(target_velocity="measured")) if i % 2 else g
         for i, g in enumerate(games)
     ]
     batch = Batch.from_scenarios(games)
-    assert not eligible(batch, 0)
     auto = simulate(batch, check=False)
-    alone = [simulate(g, check=False, lanes=False) for g in games[:3]]
+    alone = [simulate(g, check=False) for g in games[:3]]
     for b, res in enumerate(alone):
         np.testing.assert_array_equal(
             auto.final_state[b].view(np.uint64), res.final_state[0].view(np.uint64)
@@ -190,20 +194,3 @@ def test_schedules_with_segments_fast_evaders_and_moving_obstacles():
         )
         games[b] = games[b].replace(obstacles=obs)
     _same(games)
-
-
-def test_run_lanes_refuses_outputs_that_are_not_fresh():
-    """Contacts come from the running minima, which needs minima that start at +inf."""
-    from mesc.lanes import run_lanes
-
-    batch = Batch.from_scenarios(_games(2, 1.0))
-    n = batch.size
-    state = np.zeros((n, batch.n_robots, 6))
-    out = dict(
-        mins=np.full((n, 3), np.inf), mins_t=np.full((n, 3), np.nan),
-        contact_t=np.full((n, 3), np.nan), status=np.zeros(n, np.int64),
-        fail_robot=np.full(n, -1), fail_t=np.full(n, np.nan), encircle_t=np.full(n, np.nan),
-    )  # fmt: skip
-    out["mins"][0, 1] = 4.0
-    with pytest.raises(ParameterError, match="fresh outputs"):
-        run_lanes(batch, state, 10, np.array([1.0, 0.25]), **out)
