@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from mesc.allocation import Allocation, allocate, hungarian
+from mesc.allocation import Allocation, allocate, hungarian, workspace
 from mesc.engine import simulate
 from mesc.errors import ParameterError, ScenarioError
 from mesc.esc import formation_equilibrium
@@ -117,7 +117,7 @@ def test_hungarian_matches_scipy_on_rectangular_matrices():
                     cost = rng.uniform(0, 50, size=(n, m)) - 1e7 * (rng.uniform(size=m) < 0.5)
                 cost = np.ascontiguousarray(cost)
                 out = np.full(n, -1, dtype=np.int64)
-                hungarian(cost, out)
+                hungarian(cost, out, workspace(n, m))
                 assert len(set(out.tolist())) == n and out.min() >= 0 and out.max() < m
                 rows, cols = linear_sum_assignment(cost)
                 ref = cost[rows, cols].sum()

@@ -84,6 +84,12 @@ jit = _cached({})
 #: Decorator for the batch entry point that runs blocks of games on several threads.
 jit_parallel = _cached({"parallel": True})
 
+#: Decorator for a driver loop: it only reads and writes the arrays it is given (a block
+#: allocated by its caller), so it is compiled without reference counting.  numba counts
+#: references to every array taken from a block's named tuple, and those counts (an atomic
+#: operation each) cost more than a sample of a single game.
+jit_loop = _cached({"_nrt": False})
+
 
 def file_hash(*funcs) -> str:
     """Short hash of the source files defining ``funcs`` (compiled or plain functions)."""
@@ -102,7 +108,10 @@ def file_hash(*funcs) -> str:
     return h.hexdigest()[:10]
 
 
-def specialise(template, name: str, parallel: bool = False, inline: bool = False, **bindings):
+def specialise(
+    template, name: str, parallel: bool = False, inline: bool = False, loop: bool = False,
+    **bindings,
+):  # fmt: skip
     """Compile a copy of ``template`` with its free global names bound to ``bindings``.
 
     Parameters
@@ -117,6 +126,8 @@ def specialise(template, name: str, parallel: bool = False, inline: bool = False
         Compile with ``parallel=True`` (a ``prange`` over blocks).
     inline : bool
         Compile as a :data:`kernel` (inlined into its callers).
+    loop : bool
+        Compile as a :data:`jit_loop` (no reference counting).
     **bindings
         Global name -> kernel (or constant).
 
@@ -132,4 +143,5 @@ def specialise(template, name: str, parallel: bool = False, inline: bool = False
     func.__qualname__ = name
     func.__module__ = template.__module__
     func.__doc__ = template.__doc__
-    return (kernel if inline else jit_parallel if parallel else jit)(func)
+    deco = kernel if inline else jit_parallel if parallel else jit_loop if loop else jit
+    return deco(func)

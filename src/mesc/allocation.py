@@ -21,12 +21,14 @@ the same group and the law is the paper's.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _validate as v
-from ._jit import kernel
+
+from ._jit import jit, kernel
 from .errors import ScenarioError
 
 RULES = ("fixed", "balanced")
@@ -62,20 +64,41 @@ class Allocation:
             )
 
 
+#: Scratch of the assignment (allocated once per block: the stages allocate nothing).
+AllocWork = namedtuple("AllocWork", ["cost", "owner", "col", "u", "vv", "p", "way", "minv", "used"])
+
+
+@jit
+def workspace(n_p, n_e):
+    """The scratch :func:`allocate_balanced` needs for ``n_p`` pursuers and ``n_e`` evaders."""
+    m = max(n_e * (n_p // n_e + 1), 1)
+    return AllocWork(
+        np.zeros((max(n_p, 1), m)), np.zeros(m, dtype=np.int64),
+        np.zeros(max(n_p, 1), dtype=np.int64), np.zeros(max(n_p, 1) + 1), np.zeros(m + 1),
+        np.zeros(m + 1, dtype=np.int64), np.zeros(m + 1, dtype=np.int64), np.zeros(m + 1),
+        np.zeros(m + 1, dtype=np.bool_),
+    )  # fmt: skip
+
+
 @kernel
-def hungarian(cost, out):
+def hungarian(cost, out, ws):
     """Minimum-cost assignment of every row to a distinct column (rows <= columns).
 
     ``cost`` (n, m) with ``n <= m``; writes the column of each row into ``out`` (n,).
-    O(n^2 m) shortest augmenting paths with potentials (Kuhn-Munkres).
+    O(n^2 m) shortest augmenting paths with potentials (Kuhn-Munkres).  ``ws``: the scratch
+    of :func:`workspace` (the stages run where nothing may be allocated).
     """
     n, m = cost.shape
-    u = np.zeros(n + 1)
-    vv = np.zeros(m + 1)
-    p = np.zeros(m + 1, dtype=np.int64)
-    way = np.zeros(m + 1, dtype=np.int64)
-    minv = np.empty(m + 1)
-    used = np.zeros(m + 1, dtype=np.bool_)
+    u = ws.u[: n + 1]
+    vv = ws.vv[: m + 1]
+    p = ws.p[: m + 1]
+    way = ws.way[: m + 1]
+    minv = ws.minv[: m + 1]
+    used = ws.used[: m + 1]
+    u[:] = 0.0
+    vv[:] = 0.0
+    p[:] = 0
+    way[:] = 0
     for i in range(1, n + 1):
         p[0] = i
         j0 = 0
@@ -116,15 +139,15 @@ def hungarian(cost, out):
 
 
 @kernel
-def allocate_balanced(st, n_p, n_e, out):
+def allocate_balanced(st, n_p, n_e, out, ws):
     """Balanced optimal assignment of the pursuers (rows ``0..n_p-1`` of ``st``) to the
     evaders (rows ``n_p..n_p+n_e-1``), on current positions; evader index per pursuer into
-    ``out`` (n_p,)."""
+    ``out`` (n_p,).  ``ws``: the scratch of :func:`workspace`."""
     base = n_p // n_e
     extra = n_p % n_e
     n_slots = n_e * base + (n_e if extra > 0 else 0)
-    cost = np.empty((n_p, n_slots))
-    owner = np.empty(n_slots, dtype=np.int64)
+    cost = ws.cost[:, :n_slots]
+    owner = ws.owner[:n_slots]
     for i in range(n_p):
         c = 0
         for e in range(n_e):
@@ -139,10 +162,15 @@ def allocate_balanced(st, n_p, n_e, out):
                 cost[i, c] = d
                 owner[c] = e
                 c += 1
-    col = np.empty(n_p, dtype=np.int64)
-    hungarian(cost, col)
+    col = ws.col
+    hungarian(cost, col, ws)
     for i in range(n_p):
         out[i] = owner[col[i]]
+
+
+@jit
+def _allocate(st, n_p, n_e, out, ws):
+    allocate_balanced(st, n_p, n_e, out, ws)
 
 
 def allocate(pursuers, evaders) -> np.ndarray:
@@ -175,5 +203,5 @@ def allocate(pursuers, evaders) -> np.ndarray:
         raise ScenarioError("pursuer-evader distances overflow; positions must be below ~1e150 m")
     st = np.ascontiguousarray(np.vstack([p, e]))
     out = np.empty(len(p), dtype=np.int64)
-    allocate_balanced(st, len(p), len(e), out)
+    _allocate(st, len(p), len(e), out, workspace(len(p), len(e)))
     return out

@@ -157,10 +157,13 @@ def compiled(kind: str):
     if key not in _compiled:
         stage_name = getattr(spec.stage, "__name__", "stage")
         tag = f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
-        observe = specialise(_observe, f"observe_{tag}", MOTION=motion)
+        observe = specialise(_observe, f"observe_{tag}", loop=True, MOTION=motion)
+        # inlined into the loop: a call per sample would pass every array of the block
+        observe_inline = specialise(_observe, f"observe_in_{tag}", inline=True, MOTION=motion)
         advance = specialise(
-            _advance, f"advance_{tag}", MOTION=motion, CONTROLLER=spec.stage, OBSERVE=observe
-        )
+            _advance, f"advance_{tag}", loop=True, MOTION=motion, CONTROLLER=spec.stage,
+            OBSERVE=observe_inline,
+        )  # fmt: skip
         run_ = specialise(_run, f"run_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
         commands = specialise(
             _commands, f"commands_{tag}", MOTION=motion, CONTROLLER=spec.stage

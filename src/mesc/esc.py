@@ -62,7 +62,7 @@ def esc_gradient(S, W, n_p, n_e):
     sparse = n_o <= 63
     for i in range(n_p):
         for ln in range(nl):
-            ti = n_p + S.grp[i, ln]
+            ti = n_p if n_e == 1 else n_p + S.grp[i, ln]  # one evader: no gather
             dx = S.x[i, ln] - S.x[ti, ln]
             dy = S.y[i, ln] - S.y[ti, ln]
             h = attraction_repulsion(W.dpe_ownd[i, ln], P[ROW.delta_it, ln])
@@ -134,7 +134,7 @@ def mesc_stage(S, W, n_p, n_e, k, t, full, measured):
     esc_gradient(S, W, n_p, n_e)
     for i in range(n_p):
         for ln in range(S.x.shape[1]):
-            vtx, vty = target_feedforward(S, W, i, ln, measured, full)
+            vtx, vty = target_feedforward(S, W, i, ln, measured, full, n_e)
             S.ux[i, ln], S.uy[i, ln] = esc_law(W.gx[i, ln], W.gy[i, ln], vtx, vty, W.P[ROW.k, ln])
 
 

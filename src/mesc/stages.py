@@ -48,7 +48,7 @@ import numpy as np
 
 from ._jit import jit, kernel
 from ._trig import sincos
-from .allocation import allocate_balanced
+from .allocation import allocate_balanced, workspace
 from .autopilot import autopilot_torque_cs
 from .integrate import SERIES_LIMIT, euler_step, rk4_step_cs, rk4_step_series
 from .params import ROW
@@ -97,7 +97,7 @@ BlockState = namedtuple(
         "active",  # (nl,) bool, the game has not blown up
         "fail_robot", "fail_t", "t_end",  # (nl,) blow-up robot, its time, last good time
         "next_alloc",  # (nl,) time of the next balanced allocation
-        "k",  # (1,) int, the sample the block is at
+        "k",  # (2,) int, the sample the block is at, and its live lanes
     ],
 )  # fmt: skip
 
@@ -112,7 +112,7 @@ BlockWork = namedtuple(
         "c_po",  # (nl,) the largest of reach2 over the obstacles
         "enc",  # (4, nl) squared encirclement bands (encircle_bands)
         "moving",  # (1,) bool, some obstacle moves
-        "cc", "sn", "f", "g",  # (R, nl) cos, sin of the heading, generalised force
+        "cc", "sn",  # (R, nl) cos, sin of the heading
         "n0", "n1", "n2", "n3", "n4", "n5", "big",  # (R, nl) next state, largest rotation
         "dpp", "dppd",  # (P, P, nl) squared / plain pursuer-pursuer distances (i < j)
         "pseen",  # (P, P) bool, the pair is within sensing range in some lane
@@ -127,6 +127,7 @@ BlockWork = namedtuple(
         "near",  # (nl,) scratch
         "fb",  # (nl,) int, first robot that failed the check
         "pos2", "grp1",  # (R, 2), (P,) scratch of the allocation
+        "alloc",  # mesc.allocation.AllocWork, the assignment's scratch
     ],
 )  # fmt: skip
 
@@ -263,13 +264,13 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
         np.full((3, nl), np.inf), np.full((3, nl), np.nan), np.full((3, nl), np.nan),
         np.full(nl, -1.0), np.full((n_e, nl), -1.0), np.ones(nl, dtype=np.bool_),
         np.full(nl, -1, dtype=np.int64), np.full(nl, np.nan), np.zeros(nl), np.zeros(nl),
-        np.zeros(1, dtype=np.int64),
+        np.array([0, nl], dtype=np.int64),
     )  # fmt: skip
     # every array a loop writes is an allocation of its own: rows of one array written in
     # the same loop look possibly overlapping to the compiler, which then does not vectorise
     W = BlockWork(
         idx.copy(), P, KP, orad, reach2, c_po, enc, moving,
-        np.empty((n_r, nl)), np.empty((n_r, nl)), np.empty((n_r, nl)), np.empty((n_r, nl)),
+        np.empty((n_r, nl)), np.empty((n_r, nl)),
         np.empty((n_r, nl)), np.empty((n_r, nl)), np.empty((n_r, nl)), np.empty((n_r, nl)),
         np.empty((n_r, nl)), np.empty((n_r, nl)), np.empty((n_r, nl)),
         np.zeros((n_p, n_p, nl)), np.zeros((n_p, n_p, nl)), np.zeros((n_p, n_p), dtype=np.bool_),
@@ -278,6 +279,7 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
         np.zeros((n_p, nl)), np.zeros((n_p, nl)), np.empty((3, nl)),
         np.empty(nl, dtype=np.bool_), np.empty(nl, dtype=np.bool_), np.empty(nl, dtype=np.int64),
         np.empty(nl), np.empty(nl, dtype=np.int64), np.empty((n_r, 2)), np.empty(n_p, dtype=np.int64),
+        workspace(n_p, n_e),
     )  # fmt: skip
     return S, W
 
@@ -328,7 +330,7 @@ def allocate(S, W, n_p, n_e, t):
             for r in range(n_r):
                 W.pos2[r, 0] = S.x[r, ln]
                 W.pos2[r, 1] = S.y[r, ln]
-            allocate_balanced(W.pos2, n_p, n_e, W.grp1)
+            allocate_balanced(W.pos2, n_p, n_e, W.grp1, W.alloc)
             for i in range(n_p):
                 S.grp[i, ln] = W.grp1[i]
             S.next_alloc[ln] += W.P[ROW.alloc_period, ln]
@@ -549,10 +551,12 @@ def evader_commands(S, W, G, MOTION, n_p, n_e, t):
 
 
 @kernel
-def target_feedforward(S, W, i, ln, measured, full):
+def target_feedforward(S, W, i, ln, measured, full, n_e=2):
     """``x_t-dot`` of eq. (29) for pursuer ``i`` in lane ``ln``: its target's held command
-    (``target_velocity = "command"``) or its current earth-frame velocity (``"measured"``)."""
-    ti = S.grp.shape[0] + S.grp[i, ln]
+    (``target_velocity = "command"``) or its current earth-frame velocity (``"measured"``).
+    ``n_e``: the number of evaders, when known (one: the target row is fixed)."""
+    n_p = S.grp.shape[0]
+    ti = n_p if n_e == 1 else n_p + S.grp[i, ln]
     if measured:
         return earth_velocity(
             S.th[ti, ln], S.q3[ti, ln], S.q4[ti, ln], W.P[ROW.axle_offset, ln], full
@@ -601,11 +605,10 @@ def autopilot(S, W, full):
                 P[ROW.axle_offset, ln], P[ROW.inertia, ln], P[ROW.wheel_radius, ln],
                 P[ROW.inv_half_width, ln],
             )  # fmt: skip
+            # four outputs: a loop that writes more arrays does not vectorise (the compiler
+            # gives up on the run-time checks that they do not overlap)
             S.tr[r, ln] = tr
             S.tl[r, ln] = tl
-            W.f[r, ln], W.g[r, ln] = wheel_force(
-                tr, tl, P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
-            )
 
 
 @kernel
@@ -660,12 +663,15 @@ def integrate(S, W, full, euler):
         return
     for r in range(n_r):
         for ln in range(nl):
+            f, g = wheel_force(
+                S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
+            )
             (
                 W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln],
                 W.big[r, ln],
             ) = rk4_step_series(
                 S.x[r, ln], S.y[r, ln], S.th[r, ln], S.q3[r, ln], S.q4[r, ln], S.q5[r, ln],
-                W.cc[r, ln], W.sn[r, ln], W.f[r, ln], W.g[r, ln], dt, P[ROW.axle_offset, ln],
+                W.cc[r, ln], W.sn[r, ln], f, g, dt, P[ROW.axle_offset, ln],
                 P[ROW.inv_mass, ln], P[ROW.inv_inertia, ln], full,
             )  # fmt: skip
     big = False
@@ -675,16 +681,30 @@ def integrate(S, W, full, euler):
     for r in range(n_r if big else 0):
         for ln in range(nl):
             if W.big[r, ln] >= SERIES_LIMIT:
+                f, g = wheel_force(
+                    S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
+                )
                 (W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln]) = rk4_step_cs(
                     S.x[r, ln], S.y[r, ln], S.th[r, ln], S.q3[r, ln], S.q4[r, ln], S.q5[r, ln],
-                    W.cc[r, ln], W.sn[r, ln], W.f[r, ln], W.g[r, ln], dt, P[ROW.axle_offset, ln],
+                    W.cc[r, ln], W.sn[r, ln], f, g, dt, P[ROW.axle_offset, ln],
                     P[ROW.inv_mass, ln], P[ROW.inv_inertia, ln], full,
                 )  # fmt: skip
 
 
 @kernel
-def _commit(new, old, active):
-    """``old[:, lane] = new[:, lane]`` for the live lanes."""
+def _copy(new, old):
+    """``old[:, :] = new`` (loops: the drivers are compiled without reference counting)."""
+    for r in range(new.shape[0]):
+        for ln in range(new.shape[1]):
+            old[r, ln] = new[r, ln]
+
+
+@kernel
+def _commit(new, old, active, all_live):
+    """``old[:, lane] = new[:, lane]`` for the live lanes (all: a plain copy)."""
+    if all_live:
+        _copy(new, old)
+        return
     for r in range(new.shape[0]):
         for ln in range(new.shape[1]):
             old[r, ln] = new[r, ln] if active[ln] else old[r, ln]
@@ -703,6 +723,7 @@ def check_commit(S, W, full, k):
     dt = P[ROW.dt, 0]
     div2 = P[ROW.divergence_speed, 0] * P[ROW.divergence_speed, 0]
     divw2 = P[ROW.divergence_turn_rate, 0] * P[ROW.divergence_turn_rate, 0]
+    bad = False
     for ln in range(nl):
         W.fb[ln] = -1
     for r in range(n_r):
@@ -712,6 +733,15 @@ def check_commit(S, W, full, k):
                 full, div2, divw2,
             )  # fmt: skip
             W.fb[ln] = r if (not good and W.fb[ln] < 0) else W.fb[ln]
+            bad |= not good
+    if not bad and S.k[1] == nl:  # nothing failed, now or before: commit every lane
+        _copy(W.n0, S.x)
+        _copy(W.n1, S.y)
+        _copy(W.n2, S.th)
+        _copy(W.n3, S.q3)
+        _copy(W.n4, S.q4)
+        _copy(W.n5, S.q5)
+        return nl
     live = 0
     for ln in range(nl):
         if S.active[ln] and W.fb[ln] >= 0:
@@ -720,10 +750,12 @@ def check_commit(S, W, full, k):
             S.fail_t[ln] = (k + 1) * dt
             S.t_end[ln] = k * dt
         live += 1 if S.active[ln] else 0
-    _commit(W.n0, S.x, S.active)
-    _commit(W.n1, S.y, S.active)
-    _commit(W.n2, S.th, S.active)
-    _commit(W.n3, S.q3, S.active)
-    _commit(W.n4, S.q4, S.active)
-    _commit(W.n5, S.q5, S.active)
+    S.k[1] = live
+    every = live == nl
+    _commit(W.n0, S.x, S.active, every)
+    _commit(W.n1, S.y, S.active, every)
+    _commit(W.n2, S.th, S.active, every)
+    _commit(W.n3, S.q3, S.active, every)
+    _commit(W.n4, S.q4, S.active, every)
+    _commit(W.n5, S.q5, S.active, every)
     return live
