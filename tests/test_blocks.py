@@ -4,8 +4,8 @@ for bit (mesc.stages), whatever the block size and the games beside it."""
 import numpy as np
 import pytest
 
-from mesc.engine import simulate
 from mesc.driver import BLOCK as LANES
+from mesc.engine import simulate
 from mesc.errors import ParameterError, ScenarioError
 from mesc.scenario_file import shipped
 from mesc.sweep import game_seed

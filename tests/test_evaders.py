@@ -20,12 +20,12 @@ from mesc.evaders import (
     strategy_id,
     strategy_named,
 )
-
-KIND_WAYPOINTS = strategy_id(strategy_named("waypoints"))
-KIND_FLEE = strategy_id(strategy_named("flee"))
 from mesc.params import EscParams, SimulationParams
 from mesc.scenario_file import dumps, loads
 from mesc.world import Batch, Evader, Obstacle, Pursuer, Scenario, Schedule
+
+KIND_WAYPOINTS = strategy_id(strategy_named("waypoints"))
+KIND_FLEE = strategy_id(strategy_named("flee"))
 
 DT = 0.005
 

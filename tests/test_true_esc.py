@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from numba import njit
 
 from mesc.driver import _block_at, esc_gradient_now

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as v
-
 from ._jit import jit, kernel
 from .errors import ScenarioError
 

@@ -165,9 +165,7 @@ def compiled(kind: str):
             OBSERVE=observe_inline,
         )  # fmt: skip
         run_ = specialise(_run, f"run_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
-        commands = specialise(
-            _commands, f"commands_{tag}", MOTION=motion, CONTROLLER=spec.stage
-        )
+        commands = specialise(_commands, f"commands_{tag}", MOTION=motion, CONTROLLER=spec.stage)
         _compiled[key] = (observe, advance, run_, commands)
     return _compiled[key]
 
@@ -248,7 +246,10 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
     out["minima"] = np.sqrt(out["minima"])
     out["t"] = np.arange(n_rec) * record_every * sim.dt
     out["state"], out["command"], out["torque"], out["group"] = (
-        rec.state, rec.command, rec.torque, rec.group
+        rec.state,
+        rec.command,
+        rec.torque,
+        rec.group,
     )
     out["obstacles"] = rec.obstacles
     return out
@@ -340,8 +341,18 @@ class Stepper:
         k1 = min(self.k + int(n_samples), self.n_steps)
         return int(
             self._advance(
-                S, self.W, self.G, self._rec, self.n_p, self.n_e, k1, self.n_steps, self.full,
-                self.euler, self.measured, True,
+                S,
+                self.W,
+                self.G,
+                self._rec,
+                self.n_p,
+                self.n_e,
+                k1,
+                self.n_steps,
+                self.full,
+                self.euler,
+                self.measured,
+                True,
             )  # fmt: skip
         )
 

@@ -171,13 +171,15 @@ def simulate(
             f"`encircle_tolerance` must be two positive distances (m), got {encircle_tolerance!r}"
         )
     if block is not None and (
-        isinstance(block, bool) or not isinstance(block, (int, np.integer)) or not 1 <= block <= BLOCK
+        isinstance(block, bool)
+        or not isinstance(block, (int, np.integer))
+        or not 1 <= block <= BLOCK
     ):
         raise ParameterError(f"`block` must be an integer in 1..{BLOCK}, got {block!r}")
-    out = run(batch, record_every=int(record_every), tol=(float(tol[0]), float(tol[1])), block=block)
-    result = Result(
-        batch=batch, encircle_tolerance=(float(tol[0]), float(tol[1])), **out
+    out = run(
+        batch, record_every=int(record_every), tol=(float(tol[0]), float(tol[1])), block=block
     )
+    result = Result(batch=batch, encircle_tolerance=(float(tol[0]), float(tol[1])), **out)
     if check:
         result.check()
     return result

@@ -188,7 +188,9 @@ def robust_command(S, W, i, ln, vtx, vty):
         push = barrier(d - W.orad[o, ln] - body, breach, bgain, soft)
         w = smooth_gate(d, r_obs, width)
         if w > 0.0:
-            rep = max(-k * P[ROW.k_ao, ln] * w * d * attraction_repulsion(d, P[ROW.delta_ik, ln]), 0.0)
+            rep = max(
+                -k * P[ROW.k_ao, ln] * w * d * attraction_repulsion(d, P[ROW.delta_ik, ln]), 0.0
+            )
             push += min(rep, max(-(ux * nx + uy * ny), 0.0))
         ux += push * nx
         uy += push * ny

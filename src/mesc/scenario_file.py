@@ -95,9 +95,7 @@ class _Ctx:
         return value
 
 
-def _params(
-    ctx: _Ctx, cls, table: dict, path: str, inf_ok: set[str] = frozenset(), **extra: Any
-):
+def _params(ctx: _Ctx, cls, table: dict, path: str, inf_ok: set[str] = frozenset(), **extra: Any):
     kwargs: dict[str, Any] = dict(extra)
     for f in fields(cls):
         if f.name not in table or f.name in extra:
@@ -207,7 +205,9 @@ def _motion(ctx: _Ctx, e: dict, path: str, what: str):
             "must give exactly one of `velocity = [vx, vy]` or `schedule = [[t, vx, vy], ...]`",
         )
     if what == "obstacle" and "velocity" in e and "schedule" in e:
-        raise ctx.fail(path, "takes `velocity = [vx, vy]` or `schedule = [[t, vx, vy], ...]`, not both")
+        raise ctx.fail(
+            path, "takes `velocity = [vx, vy]` or `schedule = [[t, vx, vy], ...]`, not both"
+        )
     if not needs_motion and ("velocity" in e or "schedule" in e):
         raise ctx.fail(path, f"with `{kinds[0]}` takes no `velocity` or `schedule`")
     if "velocity" in e:
@@ -253,7 +253,9 @@ def _controller(ctx: _Ctx, table: Any):
                 "accepted with that kind only)"
             )
     ctx.keys(ctl, _ESC | _AP | own, "controller")
-    options = _from_table(ctx, spec.params, {k: v for k, v in ctl.items() if k in own}, "controller")
+    options = _from_table(
+        ctx, spec.params, {k: v for k, v in ctl.items() if k in own}, "controller"
+    )
     esc = _params(
         ctx, EscParams, {k: v for k, v in ctl.items() if k in _ESC}, "controller",
         {"d_range", "r_obs"}, options=options,

@@ -402,7 +402,9 @@ def sense(S, W, n_p, n_e):
                 d2 = dx * dx + dy * dy
                 W.dpp[i, j, ln] = d2
                 W.dppd[i, j, ln] = math.sqrt(d2)
-                gate = P[ROW.d_range2, ln] if n_e == 1 else max(P[ROW.d_range2, ln], P[ROW.r_obs2, ln])
+                gate = (
+                    P[ROW.d_range2, ln] if n_e == 1 else max(P[ROW.d_range2, ln], P[ROW.r_obs2, ln])
+                )
                 seen |= d2 < gate
             W.pseen[i, j] = seen
         for e in range(n_e):
@@ -575,7 +577,9 @@ def limit_commands(S, W, r0, r1):
             over |= S.ux[r, ln] * S.ux[r, ln] + S.uy[r, ln] * S.uy[r, ln] > vmax * vmax
         if over:  # the limit binds in some lane: its square root and division
             for ln in range(nl):
-                S.ux[r, ln], S.uy[r, ln] = clip_speed(S.ux[r, ln], S.uy[r, ln], W.P[ROW.speed_limit, ln])
+                S.ux[r, ln], S.uy[r, ln] = clip_speed(
+                    S.ux[r, ln], S.uy[r, ln], W.P[ROW.speed_limit, ln]
+                )
 
 
 # ---------------------------------------------------------------- advancing stages

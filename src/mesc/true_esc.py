@@ -108,7 +108,9 @@ def measured_potential(S, W, i, ln):
         dy = yi - S.y[j, ln]
         d2 = dx * dx + dy * dy
         if S.grp[j, ln] == S.grp[i, ln]:
-            j_val += P[ROW.k_aa, ln] * frozen_potential(d2, P[ROW.d_range2, ln], P[ROW.delta_ij, ln])
+            j_val += P[ROW.k_aa, ln] * frozen_potential(
+                d2, P[ROW.d_range2, ln], P[ROW.delta_ij, ln]
+            )
         else:
             j_val += P[ROW.k_ao, ln] * frozen_potential(d2, P[ROW.r_obs2, ln], P[ROW.delta_ik, ln])
     for o in range(S.ox.shape[0]):

@@ -35,8 +35,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .allocation import Allocation
-from .evaders import Schedule, _real, _vec2, strategy_of
 from .errors import ScenarioError
+from .evaders import Schedule, _real, _vec2, strategy_of
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams, pack, pack_fields
 
 
@@ -527,7 +527,9 @@ class Batch:
         sched_n = np.zeros((bsz, n_m), dtype=np.int64)
         obs_pos = np.zeros((bsz, n_o, 2))
         obs_r = np.zeros((bsz, n_o))
-        params = np.zeros((bsz, pack(first.robot, first.autopilot, first.controller, first.simulation).shape[0]))
+        params = np.zeros(
+            (bsz, pack(first.robot, first.autopilot, first.controller, first.simulation).shape[0])
+        )
         kparams = np.zeros((bsz, n_k))
         measured = np.zeros(bsz, dtype=bool)
         for b, sc in enumerate(scenarios):

@@ -170,9 +170,7 @@ class MescParallelEnv:
 
         c = self.scenario_now.controller
         st = self._stepper
-        return formation_errors(
-            st.state[:, :2], st.target, st.n_p, c.delta_it, c.delta_ij
-        )
+        return formation_errors(st.state[:, :2], st.target, st.n_p, c.delta_it, c.delta_ij)
 
     def step(self, actions: dict):
         if self._stepper is None:
