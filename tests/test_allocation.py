@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from mesc.allocation import Allocation, allocate, hungarian
+from mesc.allocation import Allocation, allocate, hungarian, workspace
 from mesc.engine import simulate
 from mesc.errors import ParameterError, ScenarioError
 from mesc.esc import formation_equilibrium
@@ -117,7 +117,7 @@ def test_hungarian_matches_scipy_on_rectangular_matrices():
                     cost = rng.uniform(0, 50, size=(n, m)) - 1e7 * (rng.uniform(size=m) < 0.5)
                 cost = np.ascontiguousarray(cost)
                 out = np.full(n, -1, dtype=np.int64)
-                hungarian(cost, out)
+                hungarian(cost, out, workspace(n, m))
                 assert len(set(out.tolist())) == n and out.min() >= 0 and out.max() < m
                 rows, cols = linear_sum_assignment(cost)
                 ref = cost[rows, cols].sum()
@@ -363,7 +363,9 @@ def test_two_evader_example_sweep_and_metrics_per_evader(tmp_path):
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     sc = load_scenario(root / "examples" / "two_evaders.toml")
-    m = simulate(sc, record_every=0).metrics()
+    from mesc.metrics import game_metrics
+
+    m = game_metrics(simulate(sc, record_every=0))
     assert m["encircled"] and [e["encircled"] for e in m["evaders"]] == [True, True]
     groups = [set(e["pursuers"]) for e in m["evaders"]]
     assert len(groups[0]) == len(groups[1]) == 3 and not groups[0] & groups[1]

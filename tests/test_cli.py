@@ -268,12 +268,14 @@ def test_compile_note_when_the_cache_is_cold(tmp_path, monkeypatch, capsys):
     assert cli.main(["run", str(scen), "--out", str(tmp_path / "a")]) == 0
     assert not runner.kernels_cold()  # just compiled or loaded from the cache
     assert "compiling kernels" not in capsys.readouterr().err
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty-cache"))
+    from mesc import _jit
+
+    monkeypatch.setattr(_jit, "CACHE_DIR", tmp_path / "empty-cache")
     assert runner.kernels_cold()
-    monkeypatch.setattr(runner, "kernels_cold", lambda modules=(): True)
+    monkeypatch.setattr(runner, "kernels_cold", lambda kinds=(): True)
     assert cli.main(["run", str(scen), "--out", str(tmp_path / "b")]) == 0
     err = capsys.readouterr().err
-    assert "compiling kernels (first run, about a minute" in err
+    assert "compiling kernels (first run of this mesc, about a minute" in err
 
 
 def test_an_error_while_cleaning_up_after_ctrl_c_is_the_interruption(tmp_path, monkeypatch, capsys):

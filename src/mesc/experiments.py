@@ -17,7 +17,7 @@ from .ensemble import EnsembleSpec, ensemble_statistics, run_ensemble
 from .errors import ParameterError
 from .esc import formation_equilibrium
 from .metrics import distance_series, game_metrics, step_response_metrics
-from .params import P_KWAY, P_VMAX, P_WMAX, AutopilotParams, RobotParams
+from .params import ROW, AutopilotParams, RobotParams
 from .scenario_file import shipped
 from .world import Scenario, Schedule
 
@@ -121,7 +121,7 @@ def metrics_a(result: Result, b: int = 0) -> dict:
         out[f"settling_time_{key}_s"] = m["settling_time_s"]
         out[f"mse_{key}"] = m["mse"]
         out[f"settling_times_{key}_s"] = m["settling_times_s"]
-    out["k_way"] = float(result.batch.params[b, P_KWAY])
+    out["k_way"] = float(result.batch.params[b, ROW.k_way])
     out["model"] = result.model
     pos = result.state[b, :, 0, :2]
     wp = result.waypoints()[b, :, 0]
@@ -247,7 +247,7 @@ def pursuer_speeds(result: Result, b: int = 0) -> dict:
     st = result.states()
     speed = np.hypot(st["vx"][b, :, :n_p], st["vy"][b, :, :n_p])
     cmd = np.linalg.norm(result.command[b, :, :n_p], axis=-1)
-    limit = float(result.batch.params[b, P_VMAX])
+    limit = float(result.batch.params[b, ROW.speed_limit])
     dt = float(result.t[1] - result.t[0]) if len(result.t) > 1 else 0.0
     at_limit = cmd >= limit * (1.0 - 1e-9) if np.isfinite(limit) else np.zeros_like(cmd, bool)
     return {
@@ -258,6 +258,6 @@ def pursuer_speeds(result: Result, b: int = 0) -> dict:
         "max_speed_t_s": float(result.t[np.unravel_index(np.argmax(speed), speed.shape)[0]]),
         "time_above_limit_s": float((speed > limit).sum() * dt),
         "median_speed_m_s": float(np.median(speed)),
-        "turn_rate_limit_rad_s": float(result.batch.params[b, P_WMAX]),
+        "turn_rate_limit_rad_s": float(result.batch.params[b, ROW.turn_rate_limit]),
         "max_turn_rate_rad_s": float(np.abs(st["omega"][b, :, :n_p]).max()),
     }

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .params import P_BODY_R, P_DIJ, P_DIK, P_DIT, P_DRANGE, P_K1, P_KWAY, P_ROBS
+from .params import ROW
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -84,13 +84,13 @@ def analytic_equilibrium(result: Result, b: int = 0) -> tuple[float | None, floa
     ``(None, None)`` otherwise.
     """
     from .esc import formation_equilibrium
-    from .params import unpack_esc
 
     n_p = result.batch.n_pursuers
-    esc = unpack_esc(result.batch.params[b])
-    if n_p == 0 or esc.kind not in ("standard", "modified"):
+    sc = result.scenario(b)
+    if n_p == 0 or sc is None or sc.controller.kind not in ("standard", "modified"):
         return None, None
-    group = result.batch.target[b] if result.group_final is None else result.group_final[b]
+    esc = sc.controller
+    group = result.group_final[b]
     n = int(np.bincount(group, minlength=1).max())
     if n > HANDFUL:
         return None, None
@@ -137,7 +137,7 @@ def plot_path_vs_waypoint(result: Result, robot: int = 0, b: int = 0) -> Figure:
     keep = _keep(len(result.t), 20000)
     pos = result.state[b, keep, robot, :2]
     wp = result.waypoints()[b, keep, robot]
-    kwt = float(result.batch.params[b, P_KWAY] * result.batch.simulation.dt)
+    kwt = float(result.batch.params[b, ROW.k_way] * result.batch.simulation.dt)
     name = robot_label(result, robot, b)
     ax.plot(wp[:, 0], wp[:, 1], color="tab:orange", lw=3, alpha=0.6, label="waypoint, eq. (19-20)")
     ax.plot(pos[:, 0], pos[:, 1], color="tab:blue", lw=1.2, label=f"{name} (centre)")
@@ -192,7 +192,7 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
     st = result.states()
     k = 0 if axis == "x" else 1
     p = result.batch.params[b]
-    cruise = float(p[P_K1] * p[P_KWAY] * result.batch.simulation.dt)
+    cruise = float(p[ROW.k1] * p[ROW.k_way] * result.batch.simulation.dt)
     keep = _keep(len(result.t), 20000)
     t = result.t[keep]
     cmd = result.command[b, keep, robot, k]
@@ -258,16 +258,16 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
     n_o = batch.obs_pos.shape[1]
     if not n_o:
         return handles
-    dik, robs = float(p[P_DIK]), float(np.sqrt(p[P_ROBS]))
+    dik, robs = float(p[ROW.delta_ik]), float(p[ROW.r_obs])
     for k in range(n_o):
         c = batch.obs_pos[b, k]
         ax.add_patch(plt.Circle(c, batch.obs_radius[b, k], color="0.35", zorder=2))
         if with_ranges:
             ax.add_patch(plt.Circle(c, dik, fill=False, ls="--", lw=0.7, color="0.6"))
             ax.add_patch(plt.Circle(c, robs, fill=False, ls=":", lw=1.0, color="0.1"))
-        if np.any(batch.obs_vel[b, k]):
-            end = c + batch.obs_vel[b, k] * t_end
-            ax.plot([c[0], end[0]], [c[1], end[1]], color="0.5", lw=0.8)
+        path = result.obstacles[b, result.t <= t_end + 1e-9, k]
+        if len(path) and np.any(path != path[0]):  # as the motion stage moved it
+            ax.plot(path[:, 0], path[:, 1], color="0.5", lw=0.8)
     from matplotlib.lines import Line2D
 
     radii = np.unique(np.round(batch.obs_radius[b], 6))
@@ -282,7 +282,8 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
         handles.append(
             Line2D([], [], ls=":", lw=1.0, color="0.1", label=f"detection r_obs = {robs:g} m")
         )
-    if any(np.any(v) for v in batch.obs_vel[b]):
+    moves = result.obstacles[b]
+    if len(moves) and np.any(moves != moves[:1]):
         handles.append(Line2D([], [], color="0.5", lw=0.8, label="obstacle path"))
     return handles
 
@@ -355,12 +356,11 @@ def _interacting_obstacles(result: Result, b: int, keep) -> tuple[np.ndarray, np
     n_p, n_o = batch.n_pursuers, batch.obs_pos.shape[1]
     if not n_o or not n_p:
         return np.zeros(0, dtype=int), np.zeros((0, 2))
-    t = result.t[keep]
     pos = result.state[b, keep, :n_p, :2]
-    robs = float(np.sqrt(batch.params[b, P_ROBS]))
+    robs = float(batch.params[b, ROW.r_obs])
     idx, where = [], []
     for k in range(n_o):
-        c = batch.obs_pos[b, k][None] + t[:, None] * batch.obs_vel[b, k][None]
+        c = result.obstacles[b, keep, k]
         d = np.linalg.norm(pos - c[:, None, :], axis=-1)
         if d.size and np.isfinite(d).any() and np.nanmin(d) < robs:
             idx.append(k)
@@ -482,7 +482,7 @@ def plot_trajectories(
             az.annotate(
                 "closest approach", xy, xytext=(6, -10), textcoords="offset points", fontsize=7
             )
-        dik = float(batch.params[b, P_DIK])
+        dik = float(batch.params[b, ROW.delta_ik])
         box = np.concatenate([near_at - dik - 2, near_at + dik + 2]) if near_at.size else c
         _frame(az, box, pad=0.0)
         ax.indicate_inset_zoom(az, edgecolor="0.4")
@@ -499,7 +499,7 @@ def plot_trajectories(
         rel = result.state[b, settle, :n_p, :2] - result.state[b, settle, ev : ev + 1, :2]
         rel = rel[_keep(len(rel))]
         side, radius = analytic_equilibrium(result, b)
-        dit = float(batch.params[b, P_DIT])
+        dit = float(batch.params[b, ROW.delta_it])
         from matplotlib.lines import Line2D
 
         az.add_patch(plt.Circle((0, 0), dit, fill=False, ls="--", color="k", lw=0.8))
@@ -524,7 +524,7 @@ def plot_trajectories(
             ring = rel[-1, np.r_[order, order[:1]]]
             az.plot(ring[:, 0], ring[:, 1], color="0.6", lw=0.6)
             sides = np.linalg.norm(np.diff(ring, axis=0), axis=1)
-            txt = f"sides {', '.join(f'{x:.2f}' for x in sides)} m\ndesired δ_ij = {float(batch.params[b, P_DIJ]):g} m"
+            txt = f"sides {', '.join(f'{x:.2f}' for x in sides)} m\ndesired δ_ij = {float(batch.params[b, ROW.delta_ij]):g} m"
             if side is not None:
                 txt += f", analytic {side:.3f} m"
             az.text(0.02, 0.02, txt, transform=az.transAxes, fontsize=7.5, va="bottom")
@@ -644,7 +644,7 @@ def distance_curves(result: Result, which: str, b: int = 0, max_points: int = MA
         n_o = batch.obs_pos.shape[1]
         vals = np.full((len(t), n_p), np.inf)
         for k in range(n_o):
-            c = batch.obs_pos[b, k][None] + t[:, None] * batch.obs_vel[b, k][None]
+            c = result.obstacles[b, keep, k]
             vals = np.minimum(vals, np.linalg.norm(pos[:, :n_p] - c[:, None, :], axis=-1))
         if n_p <= HANDFUL:
             out["curves"] = vals
@@ -734,12 +734,12 @@ def plot_distances(
     data = distance_curves(result, which, b)
     batch = result.batch
     p = batch.params[b]
-    body = float(p[P_BODY_R])
+    body = float(p[ROW.body_radius])
     side, radius = analytic_equilibrium(result, b)
     cols = _colors(result, b)
     refs = []  # (value, style, colour, label)
     if which == "pursuer_pursuer":
-        ref = float(p[P_DIJ]) if reference is None else reference
+        ref = float(p[ROW.delta_ij]) if reference is None else reference
         refs.append((ref, "--", "k", f"desired δ_ij = {ref:g} m"))
         if side is not None:
             refs.append((side, "-.", "tab:purple", f"analytic equilibrium {side:.3f} m"))
@@ -748,14 +748,14 @@ def plot_distances(
         if "curves" not in data:
             what += " (each pursuer to its nearest fellow)"
     elif which == "pursuer_evader":
-        ref = float(p[P_DIT]) if reference is None else reference
+        ref = float(p[ROW.delta_it]) if reference is None else reference
         refs.append((ref, "--", "k", f"desired δ_it = {ref:g} m"))
         if radius is not None:
             refs.append((radius, "-.", "tab:purple", f"analytic equilibrium {radius:.3f} m"))
         refs.append((2 * body, ":", "tab:red", f"contact 2 r_body = {2 * body:g} m"))
         what = "between each pursuer and the evader"
     else:
-        dik, robs = float(p[P_DIK]), float(np.sqrt(p[P_ROBS]))
+        dik, robs = float(p[ROW.delta_ik]), float(p[ROW.r_obs])
         r_o = float(np.max(batch.obs_radius[b])) if batch.obs_pos.shape[1] else 0.0
         refs.append((dik, "--", "0.6", f"safe distance δ_ik = {dik:g} m"))
         refs.append((robs, ":", "0.1", f"detection r_obs = {robs:g} m"))
@@ -800,7 +800,7 @@ def plot_distances(
         # enlarged view around the closest approach (Figs. 12d / 13d)
         lo = data["curves"] if "curves" in data else data["stats"]["min"][:, None]
         low = np.nanmin(np.where(np.isfinite(lo), lo, np.nan), axis=1)
-        y_top = max(float(p[P_DIK]) * 1.5, 2.5 * float(np.nanmin(low)))
+        y_top = max(float(p[ROW.delta_ik]) * 1.5, 2.5 * float(np.nanmin(low)))
         close = np.flatnonzero(low < y_top)
         if close.size:
             pad = 0.05 * (t[-1] - t[0])
@@ -949,8 +949,8 @@ def animation_frames(
     batch = result.batch
     n_p, n_r = batch.n_pursuers, batch.n_robots
     p = batch.params[b]
-    body = float(p[P_BODY_R])
-    d_range = float(np.sqrt(p[P_DRANGE])) if np.isfinite(p[P_DRANGE]) else None
+    body = float(p[ROW.body_radius])
+    d_range = float(np.sqrt(p[ROW.d_range2])) if np.isfinite(p[ROW.d_range2]) else None
     pos = result.state[b, :, :, :2]
     th = result.state[b, :, :, 2]
     dt_rec = float(result.t[1] - result.t[0])
@@ -962,8 +962,8 @@ def animation_frames(
     ranges = ()
     if n_o:
         ranges = (
-            (float(p[P_DIK]), f"δ_ik {float(p[P_DIK]):g} m"),
-            (float(np.sqrt(p[P_ROBS])), f"r_obs {float(np.sqrt(p[P_ROBS])):g} m"),
+            (float(p[ROW.delta_ik]), f"δ_ik {float(p[ROW.delta_ik]):g} m"),
+            (float(p[ROW.r_obs]), f"r_obs {float(p[ROW.r_obs]):g} m"),
         )
     if view == "fixed":
         pts = pos.reshape(-1, 2)
@@ -978,7 +978,7 @@ def animation_frames(
         t = float(result.t[k])
         if grouped:
             cols = robot_colors(n_p, n_r - n_p, result.group[b, k])
-        obs = batch.obs_pos[b] + batch.obs_vel[b] * t if n_o else None
+        obs = result.obstacles[b, k] if n_o else None
         lo = max(0, k - trail)
         img = render_frame(
             pos[k],

@@ -77,37 +77,28 @@ def check_record_size(game: Scenario, doubles_per_sample: int = 40) -> None:
         )
 
 
-def kernels_cold(modules: tuple[str, ...] = ("engine", "lanes")) -> bool:
-    """Whether numba's on-disk cache lacks the kernels of ``modules`` (first run: compiling).
+def kernels_cold(kinds: tuple[str, ...] = ("modified",)) -> bool:
+    """Whether the on-disk cache lacks the compiled driver of the controller ``kinds`` (the
+    first run of this source tree: compiling).  A cheap look for the driver's cache index
+    in :data:`mesc._jit.CACHE_DIR`; ``NUMBA_DISABLE_JIT`` is respected."""
+    from ._jit import CACHE_DIR
 
-    A cheap look at the cache index files next to the sources; ``NUMBA_CACHE_DIR`` and
-    ``NUMBA_DISABLE_JIT`` are respected.
-    """
     if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return False
-    here = Path(__file__).parent
-    cache = os.environ.get("NUMBA_CACHE_DIR")
-    for mod in modules:
-        src = here / f"{mod}.py"
-        try:
-            stamp = src.stat().st_mtime
-        except OSError:
-            continue
-        if cache:
-            found = list(Path(cache).rglob(f"{mod}.*.nbi"))
-        else:
-            found = list((here / "__pycache__").glob(f"{mod}.*.nbi"))
-        if not any(f.stat().st_mtime >= stamp for f in found):
+    from .controllers import get_controller
+
+    for kind in kinds:
+        stage = getattr(get_controller(kind).stage, "__name__", "stage")
+        if not any(CACHE_DIR.rglob(f"*run_{stage}_*.nbi")):
             return True
     return False
 
 
-def compile_note(
-    say: Callable[[str], None] | None, modules: tuple[str, ...] = ("engine", "lanes")
-) -> None:
-    """Say that the kernels are being compiled, if numba's cache of ``modules`` is cold."""
-    if say is not None and kernels_cold(modules):
-        say("compiling kernels (first run, about a minute; cached afterwards)...")
+def compile_note(say: Callable[[str], None] | None, kinds: tuple[str, ...] = ("modified",)) -> None:
+    """Say that the kernels are being compiled, if the cache of the driver of ``kinds`` is
+    cold."""
+    if say is not None and kernels_cold(kinds):
+        say("compiling kernels (first run of this mesc, about a minute; cached afterwards)...")
 
 
 def _metrics(result: Result, sc: Scenario) -> dict:
@@ -153,7 +144,7 @@ def run_to_folder(
     check_record_size(game)
     with atomic_folder(out, force=force, protect=protect) as tmp:
         say(f"running {describe(game)}")
-        compile_note(progress, ("engine",))
+        compile_note(progress, (game.controller.kind,))
         result = simulate(game)
         metrics = _metrics(result, game)
         (tmp / "metrics.json").write_text(

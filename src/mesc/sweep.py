@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .errors import MescError, OutputError, ParameterError, ScenarioError
-from .params import P_DIJ, P_DIT
+from .params import ROW
 from .scenario_file import dumps, loads
 from .world import Batch, Scenario
 
@@ -57,8 +57,10 @@ def game_seed(seed: int, index: int) -> int:
 def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
     """``sc`` with one parameter changed, ``key`` like ``"controller.k_at"`` or ``"robot.speed_limit"``."""
     import difflib
+    from dataclasses import fields
 
-    from .scenario_file import _AP, _ESC, CONTROLLER_KINDS
+    from .controllers import get_controller
+    from .scenario_file import _AP, _ESC
 
     section, _, name = key.partition(".")
     if section not in VARIABLE_SECTIONS or not name:
@@ -69,7 +71,8 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
         )
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise ParameterError(f"`{key}` must be a number, got {value!r}")
-    known = set(sc.robot.to_dict()) if section == "robot" else set(_AP) | set(_ESC)
+    own = {f.name for f in fields(sc.controller.options)}
+    known = set(sc.robot.to_dict()) if section == "robot" else set(_AP) | set(_ESC) | own
     if name not in known:
         close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
         hint = (
@@ -85,14 +88,10 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
             return sc.replace(robot=sc.robot.replace(**{name: float(value)}))
         if name in _AP:
             return sc.replace(autopilot=sc.autopilot.replace(**{name: float(value)}))
-        if name in _ESC:
+        if name in _ESC or name in own:
             if name == "kind":
-                if value not in CONTROLLER_KINDS:
-                    raise ParameterError(
-                        f"`{key}` must be one of {', '.join(map(repr, CONTROLLER_KINDS))}, "
-                        f"got {value!r}"
-                    )
-                return sc.replace(controller=sc.controller.replace(kind=CONTROLLER_KINDS[value]))
+                kind = get_controller(str(value), where=key).name
+                return sc.replace(controller=sc.controller.replace(kind=kind))
             return sc.replace(
                 controller=sc.controller.replace(
                     **{name: float(value) if not isinstance(value, str) else value}
@@ -291,8 +290,8 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     for i in range(n_p):
         ev = pos[np.arange(len(rows)), n_p + tgt[:, i]]
         cols[f"final_pe_{i}_m"] = np.linalg.norm(pos[:, i] - ev, axis=1)
-    dij = res.batch.params[:, P_DIJ]
-    dit = res.batch.params[:, P_DIT]
+    dij = res.batch.params[:, ROW.delta_ij]
+    dit = res.batch.params[:, ROW.delta_it]
     if pairs:  # pairs of the same group only (with one evader: every pair)
         pp = np.stack([cols[f"final_pp_{i}{j}_m"] for i, j in pairs], axis=1)
         same = np.stack([tgt[:, i] == tgt[:, j] for i, j in pairs], axis=1)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import P_KWAY
+from .params import ROW
 
 _ROBOT_VARS = {
     "x": ("m", "x position of the centre C (earth frame)"),
@@ -95,7 +95,7 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
         )
     k = batch.obs_pos.shape[1]
     if k:
-        obs = batch.obs_pos[b][None] + result.t[:, None, None] * batch.obs_vel[b][None]
+        obs = result.obstacles[b]
         ds["obstacle_x"] = (
             ("time", "obstacle"),
             obs[..., 0],
@@ -118,7 +118,7 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
             "mesc_version": __version__,
             "model": batch.simulation.model,
             "dt_s": batch.simulation.dt,
-            "k_way": float(batch.params[b, P_KWAY]),
+            "k_way": float(batch.params[b, ROW.k_way]),
             "status": int(result.status[b]),
         }
     )
@@ -129,6 +129,13 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
     if metrics is not None:
         ds.attrs["metrics_json"] = json.dumps(metrics)
     return ds
+
+
+def to_pandas(result, b: int = 0):
+    """Game ``b``'s robot trajectories as a long :class:`pandas.DataFrame` (time, robot)."""
+    ds = to_dataset(result, b, result.scenario(b))
+    names = [k for k, v in ds.data_vars.items() if v.dims == ("time", "robot")]
+    return ds[names].to_dataframe()
 
 
 def save_dataset(ds, path: str | Path, provenance: dict[str, str] | None = None) -> None:
