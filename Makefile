@@ -41,4 +41,5 @@ clean:
 	rm -rf $(VENV) results .pytest_cache site
 
 clean-cache:
+	rm -rf "$${MESC_CACHE_DIR:-$${XDG_CACHE_HOME:-$$HOME/.cache}/mesc}"
 	find src -name '*.nbi' -delete -o -name '*.nbc' -delete

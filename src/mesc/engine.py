@@ -104,8 +104,14 @@ class Result:
 
     def waypoints(self) -> np.ndarray:
         """Waypoints of eq. (19)-(20), shape ``(B, T, R, 2)`` (m)."""
+        from .autopilot import waypoint
+
         k = self.batch.params[:, ROW.k_way][:, None, None, None]
-        return self.state[..., :2] + k * self.batch.simulation.dt * self.command
+        xr, yr = waypoint.py_func(
+            self.state[..., 0], self.state[..., 1], self.command[..., 0], self.command[..., 1],
+            k[..., 0], self.batch.simulation.dt,
+        )  # fmt: skip
+        return np.stack([xr, yr], axis=-1)
 
     def scenario(self, b: int = 0) -> Scenario | None:
         """The scenario game ``b`` was built from (``None`` for a hand-packed batch)."""

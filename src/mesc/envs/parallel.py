@@ -26,6 +26,7 @@ import os
 import numpy as np
 
 from ..errors import ParameterError
+from ..params import ROW
 from ..world import Scenario
 from . import layout
 from .core import GameStepper
@@ -233,38 +234,31 @@ class MescParallelEnv:
         """An RGB frame (``rgb_array``) or a window (``human``) of the current state."""
         if self.render_mode is None or self._stepper is None:
             return None
-        import matplotlib
-
-        if self.render_mode == "rgb_array":
-            matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        from .render import render_frame
 
         st = self._stepper
         s = st.named_state()
-        if self._fig is None:
-            self._fig, self._ax = plt.subplots(figsize=(5, 5), dpi=80)
-        ax = self._ax
-        ax.clear()
-        for k, c in enumerate(st.obstacles_now()):
-            ax.add_patch(plt.Circle(c, st.obs_r[k], color="0.4"))
-        for r in range(st.n_r):
-            col = "black" if r >= st.n_p else f"C{r}"
-            ax.add_patch(plt.Circle((s["x"][r], s["y"][r]), 0.6, color=col))
-            ax.plot(
-                [s["x"][r], s["x"][r] + 1.5 * np.cos(s["theta"][r])],
-                [s["y"][r], s["y"][r] + 1.5 * np.sin(s["theta"][r])],
-                color=col,
-            )
-        cx, cy = s["x"][st.n_p], s["y"][st.n_p]
-        ax.set_xlim(cx - 25, cx + 25)
-        ax.set_ylim(cy - 25, cy + 25)
-        ax.set_aspect("equal")
-        ax.set_title(f"t = {st.t:.1f} s")
-        self._fig.canvas.draw()
+        xy = np.stack([s["x"], s["y"]], axis=1)
+        c = self.scenario_now.controller
+        d_range = None if st.p[ROW.d_range2] == np.inf else c.d_range
+        frame = render_frame(
+            xy, s["theta"], st.n_p, body_radius=self.scenario_now.robot.body_radius,
+            obstacles=st.obstacles_now(), obstacle_radius=st.obs_r, sensing_range=d_range,
+            obstacle_ranges=((c.delta_ik, f"δ_ik {c.delta_ik:g} m"), (c.r_obs, f"r_obs {c.r_obs:g} m")),
+            time=st.t,
+        )  # fmt: skip
         if self.render_mode == "human":
+            import matplotlib.pyplot as plt
+
+            if self._fig is None:
+                self._fig, self._ax = plt.subplots(figsize=(5, 5), dpi=80)
+                self._img = self._ax.imshow(frame)
+                self._ax.set_axis_off()
+            else:
+                self._img.set_data(frame)
             plt.pause(0.001)
             return None
-        return np.asarray(self._fig.canvas.buffer_rgba())[..., :3].copy()
+        return frame
 
     def close(self) -> None:
         if self._fig is not None:

@@ -1,0 +1,104 @@
+"""Every registered controller kind x every evader strategy x both robot models, on every
+path (in the style of scipy's ``test_ivp``): a single game, one lane of a 64-game batch,
+the environment stepper driven by the kind's own policy, and a sweep row give the same
+numbers, bit for bit -- or the path refuses with an error."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mesc import Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule, simulate
+from mesc.controllers import kinds
+from mesc.envs.core import GameStepper
+from mesc.evaders import Flee, RandomWalk, Waypoints
+from mesc.params import EscParams, SimulationParams
+from mesc.sweep import SweepSpec, _row_block
+from mesc.world import Batch
+
+STRATEGIES = {
+    "schedule": lambda: Evader((30.0, 30.0), Schedule((0.0, 0.6), ((0.8, 0.8), (1.0, -0.2)))),
+    "waypoints": lambda: Evader(
+        (30.0, 30.0), strategy=Waypoints(((34.0, 31.0), (33.0, 36.0)), speed=1.2, reach=0.5)
+    ),
+    "flee": lambda: Evader((30.0, 30.0), Schedule.constant((0.5, 0.5)), strategy=Flee(1.5, 30.0)),
+    "random_walk": lambda: Evader((30.0, 30.0), strategy=RandomWalk(1.0, period=0.4)),
+}
+FIELDS = ("final_state", "minima", "minima_t", "contact_t", "status", "encircle_t")
+
+
+def _game(kind: str, strategy: str, model: str, shift: float = 0.0) -> Scenario:
+    """A short game in which every term acts: pursuers within d_range of each other, an
+    obstacle within r_obs, the evader's strategy switching within the run."""
+    return Scenario(
+        (Pursuer((24.0 + shift, 25.0)), Pursuer((27.0, 21.0 - shift)), Pursuer((22.0, 31.0))),
+        (STRATEGIES[strategy](),),
+        (Obstacle((26.0, 27.5), radius=0.8), Obstacle((33.0, 24.0), velocity=(-0.3, 0.2))),
+        controller=EscParams(kind=kind),
+        simulation=SimulationParams(duration=1.0, model=model, record_every=0),
+        seed=5,
+    ).realize()
+
+
+def _bits(x) -> np.ndarray:
+    x = np.asarray(x)
+    return x.view(np.uint64) if x.dtype == np.float64 else x
+
+
+CASES = [(k, s, m) for k in kinds() for s in STRATEGIES for m in ("full", "reduced")]
+
+
+@pytest.mark.parametrize(("kind", "strategy", "model"), CASES)
+def test_same_game_on_every_path(kind, strategy, model):
+    game = _game(kind, strategy, model)
+    single = simulate(game, check=False)
+    assert single.status[0] == 0 and np.isfinite(single.final_state).all()
+
+    # one lane of a 64-game batch: the other games differ, lane 37 is this one
+    others = [_game(kind, strategy, model, shift=0.05 * (b + 1)) for b in range(63)]
+    batch = simulate(Batch.from_scenarios(others[:37] + [game] + others[37:]), check=False)
+    for name in FIELDS:
+        np.testing.assert_array_equal(
+            _bits(getattr(batch, name)[37]), _bits(getattr(single, name)[0]), err_msg=name
+        )
+
+    # the environment stepper, every sample commanded by the kind's own policy
+    st = GameStepper(game)
+    while st.k < st.n_steps:
+        assert st.advance(st.baseline(), 1) == -1
+    np.testing.assert_array_equal(_bits(st.state), _bits(single.final_state[0]))
+    out = st._outputs()
+    for name in ("minima", "minima_t", "contact_t", "encircle_t"):
+        np.testing.assert_array_equal(_bits(out[name][0]), _bits(getattr(single, name)[0]))
+
+    # a sweep row: the template draws pursuer 1, the row is the game of its seed
+    template = game.replace(
+        random=RandomSpec(pursuers=(1,), pursuer_box=((26.0, 28.0), (20.0, 22.0)))
+    )
+    spec = SweepSpec(template, count=2, seed=3)
+    rows = _row_block(spec, range(2))
+    for r in range(2):
+        alone = simulate(spec.game(r)[0], check=False)
+        assert rows["min_pursuer_pursuer_m"][r] == alone.minima[0, 0]
+        assert rows["min_pursuer_obstacle_m"][r] == alone.minima[0, 2]
+        assert rows["final_pe_0_m"][r] == np.linalg.norm(
+            alone.final_state[0, 0, :2] - alone.final_state[0, 3, :2]
+        )
+
+
+def test_a_stepper_refuses_a_batch_mixing_kinds():
+    from mesc.driver import Stepper
+    from mesc.errors import ParameterError
+
+    batch = Batch.from_scenarios(
+        [_game("modified", "schedule", "full"), _game("pure_pursuit", "schedule", "full")]
+    )
+    with pytest.raises(ParameterError, match="one controller kind"):
+        Stepper(batch)
+
+
+def test_an_unknown_kind_lists_the_registered_ones():
+    from mesc.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="registered controller kind.*'pure_pursuit'"):
+        EscParams(kind="no_such_law")
