@@ -360,7 +360,8 @@ ROW_NAMES = (
     *_DERIVED,
 )
 #: Row index of every packed parameter, by name (compile-time constants in the kernels).
-ROW = namedtuple("Rows", ROW_NAMES)(*range(len(ROW_NAMES)))
+#: Built from the field names at import time, so its fields are typed ``Any`` for mypy.
+ROW: Any = namedtuple("Rows", ROW_NAMES)(*range(len(ROW_NAMES)))
 N_ROWS = len(ROW_NAMES)
 
 
@@ -415,7 +416,7 @@ def unpack(p: np.ndarray, kind: str = "modified", options: Any = None) -> dict[s
     return out
 
 
-def field_rows(cls) -> tuple:
+def field_rows(cls) -> Any:
     """Row indices of a parameter dataclass's float fields, as a named tuple (a controller
     kind's own parameters are read by these names)."""
     names = _float_fields(cls)
