@@ -401,18 +401,16 @@ def pack(
 def unpack(p: np.ndarray, kind: str = "modified", options: Any = None) -> dict[str, Any]:
     """The dataclasses a column was packed from (inverse of :func:`pack`; the string
     settings, which are not packed, take their defaults)."""
-    out = {}
+    out: dict[str, Any] = {}
     for key, cls in (
         ("robot", RobotParams),
         ("autopilot", AutopilotParams),
         ("simulation", SimulationParams),
     ):
-        out[key] = cls(**{n: float(p[getattr(ROW, n)]) for n in _float_fields(cls)})
-    out["controller"] = EscParams(
-        kind=kind,
-        options=options,
-        **{n: float(p[getattr(ROW, n)]) for n in _float_fields(EscParams)},
-    )
+        values: dict[str, Any] = {n: float(p[getattr(ROW, n)]) for n in _float_fields(cls)}
+        out[key] = cls(**values)
+    esc_values: dict[str, Any] = {n: float(p[getattr(ROW, n)]) for n in _float_fields(EscParams)}
+    out["controller"] = EscParams(kind=kind, options=options, **esc_values)
     return out
 
 

@@ -272,7 +272,8 @@ def render_frame(
         d.rectangle([w1 - tw - 12, 4, w1 - 4, 22], fill=(255, 255, 255))
         d.text((w1 - tw - 8, 5), txt, fill=(0, 0, 0), font=big)
     if legend:
-        entries = []
+        # (swatch kind, one colour or several for "multi", label)
+        entries: list[tuple[str, tuple[int, int, int] | tuple[tuple[int, int, int], ...], str]] = []
         if n_pursuers:
             label_p = f"pursuers 0-{n_pursuers - 1}" if n_pursuers > 1 else "pursuer 0"
             shades = tuple(dict.fromkeys(rgb[:n_pursuers]))[:3]
