@@ -22,6 +22,7 @@ from .params import ROW
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
     from .engine import Result
 
@@ -108,7 +109,7 @@ def _frame(ax, pts, pad: float = 0.06, min_span: float = 4.0) -> bool:
     pts = np.asarray(pts, dtype=float).reshape(-1, 2)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     if not pts.size:
-        return
+        return False
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     span = np.maximum(hi - lo, min_span)
     c = (lo + hi) / 2
@@ -254,7 +255,7 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
 def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges: bool = True):
     batch = result.batch
     p = batch.params[b]
-    handles = []
+    handles: list[Line2D] = []
     n_o = batch.obs_pos.shape[1]
     if not n_o:
         return handles
@@ -834,7 +835,7 @@ def plot_distances(
     m, mt = float(result.minima[b, col]), float(result.minima_t[b, col])
     if math.isfinite(m) and math.isfinite(mt):  # the engine's minimum, over every sample T
         target = axes[1] if (two and which == "nearest_obstacle") else axes[0]
-        if two and which != "nearest_obstacle" and mt > transient:
+        if two and which != "nearest_obstacle" and transient is not None and mt > transient:
             target = axes[1]
         (h,) = target.plot(
             [mt],
@@ -959,7 +960,7 @@ def animation_frames(
     trail = max(1, int(round(trail_s / dt_rec)))
     tstep = max(1, trail // 60)  # at most ~60 points per trail
     n_o = batch.obs_pos.shape[1]
-    ranges = ()
+    ranges: tuple[tuple[float, str], ...] = ()
     if n_o:
         ranges = (
             (float(p[ROW.delta_ik]), f"δ_ik {float(p[ROW.delta_ik]):g} m"),
@@ -979,7 +980,7 @@ def animation_frames(
         if grouped:
             cols = robot_colors(n_p, n_r - n_p, result.group[b, k])
         obs = result.obstacles[b, k] if n_o else None
-        lo = max(0, k - trail)
+        lo = max(0, int(k) - trail)
         img = render_frame(
             pos[k],
             th[k],
@@ -1041,6 +1042,7 @@ def animate_game(
             "-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(path),
         ]  # fmt: skip
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE)
+        assert proc.stdin is not None  # stdin=PIPE
         try:
             proc.stdin.write(first.tobytes())
             for _, img in frames:

@@ -99,7 +99,7 @@ def render_frame(
     window=None,
     size: tuple[int, int] = (400, 400),
     sensing_range: float | None = None,
-    obstacle_ranges: tuple[float, ...] = (),
+    obstacle_ranges: tuple[float | tuple[float, str], ...] = (),
     trails=None,
     colors=None,
     time: float | None = None,
