@@ -36,7 +36,7 @@ import numpy as np
 
 from .allocation import Allocation
 from .errors import ScenarioError
-from .evaders import Schedule, _real, _vec2, strategy_of
+from .evaders import MotionStrategy, Schedule, _real, _vec2, strategy_of
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams, pack, pack_fields
 
 
@@ -139,6 +139,19 @@ class Obstacle:
                 f"`motion` is not used by a {strategy.name} obstacle (its strategy sets the "
                 f"velocity); leave it out, got {self.motion!r}"
             )
+
+
+def _strategy(params: object) -> MotionStrategy:
+    """The registered strategy of a mover's ``strategy`` parameters (not None)."""
+    st = strategy_of(params)
+    assert st is not None  # strategy_of gives None only for None
+    return st
+
+
+def _motion(mover: Evader | Obstacle) -> Schedule:
+    """A mover's schedule (an obstacle's ``__post_init__`` always fills it in)."""
+    assert mover.motion is not None
+    return mover.motion
 
 
 def _box(name: str, value) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -289,7 +302,7 @@ class Scenario:
                     f"`random.pursuers` must index the {len(self.pursuers)} listed pursuers, got {bad[0]}"
                 )
         elif not any(
-            strategy_of(e.strategy) is not None and strategy_of(e.strategy).realize is not None
+            e.strategy is not None and _strategy(e.strategy).realize is not None
             for e in self.evaders
         ):
             self._check_overlaps()  # a random walk is drawn when realized; checked then
@@ -359,11 +372,11 @@ class Scenario:
             dur = self.simulation.duration
             for j in walkers:
                 e = evaders[j]
-                motion = strategy_of(e.strategy).realize(e.strategy, e.heading, dur, walk_rng)
+                motion = _strategy(e.strategy).realize(e.strategy, e.heading, dur, walk_rng)
                 evaders[j] = Evader(e.position, motion, e.heading, e.speed, None)
             for k in walking:
                 o = listed[k]
-                motion = strategy_of(o.strategy).realize(o.strategy, 0.0, dur, walk_rng)
+                motion = _strategy(o.strategy).realize(o.strategy, 0.0, dur, walk_rng)
                 listed[k] = Obstacle(o.position, o.radius, motion=motion)
         if self.random is None:
             return self.replace(evaders=tuple(evaders), obstacles=tuple(listed), seed=int(seed))
@@ -506,9 +519,9 @@ class Batch:
         bsz = len(scenarios)
         movers = [list(sc.evaders) + list(sc.obstacles) for sc in scenarios]
         n_m = n_e + n_o
-        n_seg = max([len(m.motion.times) for ms in movers for m in ms] or [1])
+        n_seg = max([len(_motion(m).times) for ms in movers for m in ms] or [1])
         packed = [
-            [strategy_of(m.strategy).pack(m.strategy) if m.strategy is not None else None
+            [_strategy(m.strategy).pack(m.strategy) if m.strategy is not None else None
              for m in ms]
             for ms in movers
         ]  # fmt: skip
@@ -539,12 +552,14 @@ class Batch:
             for j, e in enumerate(sc.evaders):
                 pose[b, n_p + j] = (*e.position, e.heading, e.speed, 0.0)
             for m, mover in enumerate(movers[b]):
-                s = len(mover.motion.times)
-                sched_t[b, m, :s] = mover.motion.times
-                sched_v[b, m, :s] = mover.motion.velocities
+                motion = _motion(mover)
+                s = len(motion.times)
+                sched_t[b, m, :s] = motion.times
+                sched_v[b, m, :s] = motion.velocities
                 sched_n[b, m] = s
-                if packed[b][m] is not None:
-                    par, pts = packed[b][m]
+                pk = packed[b][m]
+                if pk is not None:
+                    par, pts = pk
                     mkind[b, m] = strategy_id(strategy_of(mover.strategy))
                     mpar[b, m] = par
                     if pts:
