@@ -155,10 +155,11 @@ def run_reference(sc: Scenario, n_steps: int | None = None) -> np.ndarray:
     dt = sim.dt
     steps = sim.n_steps if n_steps is None else n_steps
     a = sc.robot.axle_offset
-    states = []
+    states: list[list[float]] = []
     for r in list(sc.pursuers) + list(sc.evaders):
         x, y = r.position
         th, v = r.heading, r.speed
+        assert th is not None  # an evader's __post_init__ fills in its heading
         if full:
             states.append([x, y, th, math.cos(th) * v, math.sin(th) * v, 0.0])
         else:

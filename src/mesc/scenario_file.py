@@ -11,6 +11,7 @@ import difflib
 import json
 import math
 import tomllib
+from collections.abc import Set as AbstractSet
 from dataclasses import fields
 from importlib import resources
 from pathlib import Path
@@ -102,7 +103,9 @@ class _Ctx:
         return value
 
 
-def _params(ctx: _Ctx, cls, table: dict, path: str, inf_ok: set[str] = frozenset(), **extra: Any):
+def _params(
+    ctx: _Ctx, cls, table: dict, path: str, inf_ok: AbstractSet[str] = frozenset(), **extra: Any
+):
     kwargs: dict[str, Any] = dict(extra)
     for f in fields(cls):
         if f.name not in table or f.name in extra:
