@@ -43,7 +43,7 @@ class GameStepper:
         self.model = b.simulation.model
         self.a = float(self.p[ROW.axle_offset])
         self.obs_r = b.obs_radius[0].copy()
-        self.enc_tol = tuple(float(x) for x in encircle_tolerance)
+        self.enc_tol = self._st.tol  # (float, float), as the stepper reads it
         self.failed_robot = -1
         self._baseline_k = -1
         self._baseline = np.zeros((self.n_r, 2))

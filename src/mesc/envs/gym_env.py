@@ -7,6 +7,8 @@ action and reward are the learner's in :mod:`mesc.envs.parallel`.
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 
@@ -33,7 +35,7 @@ class PursuitEnv(gym.Env):
         self.observation_space = self.game.observation_space(self.agent)
         self.action_space = self.game.action_space(self.agent)
         self.render_mode = render_mode
-        self._others = {}
+        self._others: dict[str, Any] = {}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import os
+from typing import Any
 
 import numpy as np
 
@@ -171,6 +172,7 @@ class MescParallelEnv:
 
         c = self.scenario_now.controller
         st = self._stepper
+        assert st is not None  # only step() calls it, after its reset() check
         return formation_errors(st.state[:, :2], st.target, st.n_p, c.delta_it, c.delta_ij)
 
     def step(self, actions: dict):
@@ -217,7 +219,9 @@ class MescParallelEnv:
         trunc = st.k >= st.n_steps
         terminations = {a: bool(end) for a in self.agents}
         truncations = {a: bool(trunc and not end) for a in self.agents}
-        infos = {a: {"t": st.t, "diverged_robot": bad} for a in self.agents}
+        infos: dict[str, dict[str, Any]] = {
+            a: {"t": st.t, "diverged_robot": bad} for a in self.agents
+        }
         obs = self._observations()
         if end or trunc:
             infos = {a: {**infos[a], "metrics": st.metrics()} for a in self.agents}
@@ -269,6 +273,8 @@ class MescParallelEnv:
 
     def state(self) -> np.ndarray:
         """Global state: every robot's native state, flattened (R * 6,)."""
+        if self._stepper is None:
+            raise ParameterError("call reset() first")
         return self._stepper.state.reshape(-1).copy()
 
 
