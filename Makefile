@@ -23,6 +23,7 @@ reproduce: $(VENV)/.installed
 
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/python -m mypy
 	$(BIN)/python -m pytest
 
 # mypy over src/ (configured in pyproject.toml)

@@ -102,3 +102,32 @@ def test_an_unknown_kind_lists_the_registered_ones():
 
     with pytest.raises(ParameterError, match="registered controller kind.*'pure_pursuit'"):
         EscParams(kind="no_such_law")
+
+
+def test_new_kinds_in_a_dask_sweep_give_the_local_rows(tmp_path):
+    """pure_pursuit and apollonius as a sweep grid: a local Dask cluster writes the rows of
+    the local run (the workers find the kinds in the registry)."""
+    import pandas as pd
+
+    distributed = pytest.importorskip("distributed")
+    from mesc.sweep import load_results, run_sweep
+
+    template = _game("modified", "schedule", "full").replace(
+        random=RandomSpec(pursuers=(1,), pursuer_box=((26.0, 28.0), (20.0, 22.0)))
+    )
+
+    def spec():
+        return SweepSpec(
+            template, count=3, seed=1, chunk_size=2,
+            grid={"controller.kind": ["pure_pursuit", "apollonius"]},
+        )  # fmt: skip
+
+    run_sweep(spec(), tmp_path / "local")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True, dashboard_address=None
+    ) as cluster:
+        run_sweep(spec(), tmp_path / "dask", scheduler=cluster.scheduler_address)
+    local = load_results(tmp_path / "local").reset_index(drop=True)
+    dask = load_results(tmp_path / "dask").reset_index(drop=True)
+    assert set(local["controller_kind"]) == {"pure_pursuit", "apollonius"}
+    pd.testing.assert_frame_equal(local, dask)

@@ -47,7 +47,8 @@ def test_the_cache_directory_follows_every_source_file(tmp_path):
     before = _jit._source_hash(pkg.rglob("*.py"))
     assert before != _jit._source_hash(list(pkg.rglob("*.py"))[:-1])
     esc = pkg / "esc.py"
-    esc.write_text(esc.read_text().replace("    return d - delta\n", "    return 1.01 * (d - delta)\n"))
+    text = esc.read_text().replace("    return d - delta\n", "    return 1.01 * (d - delta)\n")
+    esc.write_text(text)
     assert _jit._source_hash(pkg.rglob("*.py")) != before
 
 
