@@ -81,9 +81,9 @@ def test_same_game_on_every_path(kind, strategy, model):
         alone = simulate(spec.game(r)[0], check=False)
         assert rows["min_pursuer_pursuer_m"][r] == alone.minima[0, 0]
         assert rows["min_pursuer_obstacle_m"][r] == alone.minima[0, 2]
-        assert rows["final_pe_0_m"][r] == np.linalg.norm(
-            alone.final_state[0, 0, :2] - alone.final_state[0, 3, :2]
-        )
+        # (the table's norm, over the rows of a block)
+        pos = alone.final_state[:, :, :2]
+        assert rows["final_pe_0_m"][r] == np.linalg.norm(pos[:, 0] - pos[:, 3], axis=1)[0]
 
 
 def test_a_stepper_refuses_a_batch_mixing_kinds():
@@ -131,3 +131,26 @@ def test_new_kinds_in_a_dask_sweep_give_the_local_rows(tmp_path):
     dask = load_results(tmp_path / "dask").reset_index(drop=True)
     assert set(local["controller_kind"]) == {"pure_pursuit", "apollonius"}
     pd.testing.assert_frame_equal(local, dask)
+
+
+def test_packed_rows_round_trip_the_dataclasses():
+    """The packed layout is derived from the dataclass fields: pack then unpack gives the
+    same parameters back, and every row name is a field or a documented derived row."""
+    from mesc.params import ROW, AutopilotParams, RobotParams, pack, unpack
+
+    esc = EscParams(kind="robust", k_at=0.002, d_range=6.5)
+    robot, ap, sim = RobotParams(mass=50.0), AutopilotParams(k4=2.0), SimulationParams(dt=0.01)
+    back = unpack(pack(robot, ap, esc, sim), kind="robust", options=esc.options)
+    assert back["robot"] == robot and back["autopilot"] == ap and back["controller"] == esc
+    assert back["simulation"].dt == sim.dt
+    assert pack(robot, ap, esc, sim)[ROW.d_range2] == 6.5**2
+    assert len(set(ROW)) == len(ROW)
+
+
+def test_absurd_values_in_code_are_refused_naming_the_field():
+    from mesc.errors import MescError
+
+    with pytest.raises(MescError, match=r"`controller\.k_at` must be at most"):
+        EscParams(k_at=1e308)
+    with pytest.raises(MescError, match=r"`heading` must be at most 1e\+06 rad"):
+        Pursuer((0.0, 0.0), heading=1e308)

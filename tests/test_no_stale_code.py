@@ -30,6 +30,7 @@ def _mesc(pkg: Path, *args: str) -> None:
 def _numbers(pkg: Path, work: Path) -> tuple[float, float]:
     """Minimum pursuer-pursuer distance of game 0 of the sweep, by `mesc run` and by
     `mesc sweep` (the same game: the run takes the sweep's seed of game 0)."""
+    work.mkdir(parents=True, exist_ok=True)
     scen = work / "g.toml"
     sc = mesc.shipped("PEG_random")
     mesc.dump_scenario(sc.replace(simulation=sc.simulation.replace(duration=3.0)), scen)

@@ -100,11 +100,16 @@ def _timed(args: list[str], cwd: Path) -> float:
     return time.monotonic() - t0
 
 
+def _movie(folder: Path) -> bool:
+    """The animation is there (MP4 where ffmpeg is installed, GIF otherwise)."""
+    return (folder / "animation.gif").exists() or (folder / "animation.mp4").exists()
+
+
 @pytest.fixture(scope="module")
 def run_seconds(tmp_path_factory) -> float:
     root = tmp_path_factory.mktemp("full")
     seconds = _timed([*RUN, "--out", str(root / "o")], root)
-    assert (root / "o" / "animation.gif").exists()
+    assert _movie(root / "o")
     return seconds
 
 
@@ -122,7 +127,7 @@ def test_signal_during_run_animate(sig, run_seconds, tmp_path):
         _, err = proc.communicate(timeout=120)
         assert _leftovers(root) == []
         names = sorted(p.name for p in (root / "o").iterdir())
-        complete = "animation.gif" in names and "metrics.json" in names
+        complete = _movie(root / "o") and "metrics.json" in names
         assert complete or names == ["thesis.txt"]  # all new, or the old folder as it was
         if proc.returncode == 0:
             assert complete

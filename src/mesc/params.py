@@ -196,6 +196,11 @@ class EscParams(_Params):
         v.non_negative("controller.k_ao", self.k_ao)
         v.positive_or_inf("controller.d_range", self.d_range)
         v.positive_or_inf("controller.r_obs", self.r_obs)
+        # physically absurd but finite values would overflow the step (a blow-up at t = 0)
+        for name in ("k_at", "k_aa", "k_ao", "k"):
+            v.at_most(f"controller.{name}", getattr(self, name), 1e6)
+        for name in ("delta_it", "delta_ij", "delta_ik"):
+            v.at_most(f"controller.{name}", getattr(self, name), 1e6, "m")
         if self.options is None:
             object.__setattr__(self, "options", spec.params())
         elif not isinstance(self.options, spec.params):

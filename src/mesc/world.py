@@ -40,6 +40,15 @@ from .evaders import MotionStrategy, Schedule, _real, _vec2, strategy_of
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams, pack, pack_fields
 
 
+def _physical(heading: float, speed: float) -> None:
+    """Initial conditions a robot can have: headings within 1e6 rad (where the engine's
+    ``sincos`` keeps full accuracy), speeds within 1e6 m/s."""
+    from ._validate import at_most
+
+    at_most("heading", heading, 1e6, "rad")
+    at_most("speed", speed, 1e6, "m/s")
+
+
 @dataclass(frozen=True)
 class Pursuer:
     """A pursuer robot's initial condition: position (m), heading (rad), speed (m/s)."""
@@ -53,6 +62,7 @@ class Pursuer:
         object.__setattr__(self, "position", _vec2("position", self.position))
         object.__setattr__(self, "heading", _real("heading", self.heading))
         object.__setattr__(self, "speed", _real("speed", self.speed))
+        _physical(self.heading, self.speed)
 
 
 @dataclass(frozen=True)
@@ -95,6 +105,7 @@ class Evader:
             object.__setattr__(self, "heading", math.atan2(vy, vx) if (vx or vy) else 0.0)
         object.__setattr__(self, "heading", _real("heading", self.heading))
         object.__setattr__(self, "speed", _real("speed", self.speed))
+        _physical(self.heading, self.speed)
 
 
 @dataclass(frozen=True)
