@@ -40,12 +40,13 @@ from .evaders import MotionStrategy, Schedule, _real, _vec2, strategy_of
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams, pack, pack_fields
 
 
-def _physical(heading: float, speed: float) -> None:
+def _physical(heading: float | None, speed: float) -> None:
     """Initial conditions a robot can have: headings within 1e6 rad (where the engine's
     ``sincos`` keeps full accuracy), speeds within 1e6 m/s."""
     from ._validate import at_most
 
-    at_most("heading", heading, 1e6, "rad")
+    if heading is not None:
+        at_most("heading", heading, 1e6, "rad")
     at_most("speed", speed, 1e6, "m/s")
 
 
