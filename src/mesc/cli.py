@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import signal
@@ -511,7 +512,18 @@ def entry() -> None:
         timer = threading.Timer(10.0, os._exit, args=(code,))
         timer.daemon = True
         timer.start()
-    sys.exit(code)
+        sys.exit(code)
+    # The work is done and every file is in place: leave without the interpreter's
+    # teardown, in which Arrow's Parquet thread pools may abort the process (SIGABRT,
+    # "terminate called without an active exception", apache/arrow#34314) after a
+    # successful run.
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing more to say
+            pass
+    logging.shutdown()
+    os._exit(code)
 
 
 if __name__ == "__main__":  # pragma: no cover
