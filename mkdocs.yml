@@ -8,6 +8,7 @@ nav:
   - Scenarios: scenarios.md
   - Monte Carlo: montecarlo.md
   - Extensions: extensions.md
+  - Plug-ins: plugins.md
   - Environments: envs.md
   - Interpretation: interpretation.md
   - API reference:

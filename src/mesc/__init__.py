@@ -15,7 +15,7 @@ from .errors import (
     SimulationDivergedError,
 )
 from .esc import formation_equilibrium
-from .evaders import MotionStrategy, register_strategy
+from .evaders import MotionStrategy, register_evader, register_strategy
 from .metrics import game_metrics
 from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
 from .runner import run_scenario, run_to_folder
@@ -55,6 +55,7 @@ __all__ = [
     "load_trajectory",
     "loads",
     "register_controller",
+    "register_evader",
     "register_strategy",
     "run_scenario",
     "run_to_folder",

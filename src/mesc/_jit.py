@@ -94,17 +94,23 @@ jit_loop = _cached({"_nrt": False})
 def file_hash(*funcs) -> str:
     """Short hash of the source files defining ``funcs`` (compiled or plain functions)."""
     paths = set()
+    codes = []
     for f in funcs:
         py = getattr(f, "py_func", f)
         try:
             paths.add(Path(inspect.getfile(py)).resolve())
         except (TypeError, OSError):  # built in, or defined interactively
             paths.add(Path(f"<{getattr(py, '__qualname__', repr(py))}>"))
+        code = getattr(py, "__code__", None)
+        if code is not None:  # a function without a file (exec, a notebook) has its code
+            codes.append(code.co_code + repr(code.co_consts).encode())
     h = hashlib.sha256()
     for p in sorted(paths, key=str):
         h.update(str(p).encode())
         if p.exists():
             h.update(p.read_bytes())
+    for c in sorted(codes):
+        h.update(c)
     return h.hexdigest()[:10]
 
 

@@ -118,6 +118,7 @@ def run_bench(
     vectors (:func:`wide_lane_rate`)."""
     import numba
 
+    from .controllers import get_controller
     from .engine import simulate
     from .reference import run_reference
     from .scenario_file import shipped
@@ -129,7 +130,21 @@ def run_bench(
     simulate(batch, check=False)  # compile (or load the cache) and warm up
     warm = time.perf_counter() - t0
 
-    engine_rate = _best_rate(batch, steps, repeats, None)
+    mesc_rate = None
+    if get_controller(controller).name == "modified":
+        engine_rate = _best_rate(batch, steps, repeats, None)
+    else:
+        # another kind is measured against the built-in MESC on the same games, the two
+        # runs alternating, so that the machine's noise reaches both alike
+        mesc_batch = _games(games, steps, "modified")
+        simulate(mesc_batch, check=False)
+        best = [float("inf"), float("inf")]
+        for _ in range(repeats):
+            for j, b in enumerate((batch, mesc_batch)):
+                t0 = time.perf_counter()
+                simulate(b, check=False)
+                best[j] = min(best[j], time.perf_counter() - t0)
+        engine_rate, mesc_rate = games * steps / best[0], games * steps / best[1]
     per_game_rate = _best_rate(batch, steps, repeats, 1)
     ref_game = base.realize(0).replace(
         simulation=base.simulation.replace(duration=reference_steps * dt)
@@ -149,6 +164,8 @@ def run_bench(
         "wide_requested": wide,
         "numba_cpu_features": os.environ.get("NUMBA_CPU_FEATURES"),
         "engine_scenario_steps_per_s": engine_rate,
+        "mesc_scenario_steps_per_s": mesc_rate,
+        "controller_vs_mesc": None if mesc_rate is None else engine_rate / mesc_rate,
         "per_game_scenario_steps_per_s": per_game_rate,
         "reference_scenario_steps_per_s": ref_rate,
         "ratio": engine_rate / ref_rate,
@@ -170,6 +187,7 @@ def format_bench(r: dict) -> str:
             "| engine | scenario-steps/s | measured on |",
             "|---|---|---|",
             f"| compiled driver, blocks of up to 64 games (mesc.driver) | {r['engine_scenario_steps_per_s'] / 1e6:.2f} M | {r['engine_games']} games x {r['engine_steps']} steps, best of 3 |",
+            *_mesc_rows(r),
             f"| compiled driver, blocks of one game | {r['per_game_scenario_steps_per_s'] / 1e6:.2f} M | the same games |",
             f"| plain-Python loop (mesc.reference) | {r['reference_scenario_steps_per_s'] / 1e3:.2f} k | 1 game x {r['reference_steps']} steps |",
             f"| ratio (blocks of 64 / plain Python) | {r['ratio']:.0f}x | same process, same run |",
@@ -182,6 +200,17 @@ def format_bench(r: dict) -> str:
             ),
         ]
     )
+
+
+def _mesc_rows(r: dict) -> list[str]:
+    if r.get("mesc_scenario_steps_per_s") is None:
+        return []
+    return [
+        f"| the built-in MESC (modified), blocks of up to 64 | "
+        f"{r['mesc_scenario_steps_per_s'] / 1e6:.2f} M | the same games, runs alternating "
+        "with the row above |",
+        f"| {r['controller']} / MESC | {r['controller_vs_mesc']:.3f} | same process, same run |",
+    ]
 
 
 def _wide_rows(r: dict) -> list[str]:

@@ -68,6 +68,8 @@ class ControllerKind:
         One line for listings.
     reference : str
         Where the law is published.
+    plugin : mesc.plugins.PluginInfo or None
+        Where a plug-in comes from (``None`` for the built-in kinds).
     """
 
     name: str
@@ -78,6 +80,7 @@ class ControllerKind:
     aliases: tuple[str, ...] = ()
     summary: str = ""
     reference: str = ""
+    plugin: Any = None
 
     @property
     def rows(self) -> int:
@@ -98,15 +101,40 @@ def _load_builtin() -> None:
             importlib.import_module(mod)
 
 
-def register_controller(kind: ControllerKind, *, replace: bool = False) -> ControllerKind:
-    """Register a controller kind (a built-in module or a plug-in calls this once).
+def register_controller(
+    kind: ControllerKind | str,
+    params: type | None = None,
+    target: Any = None,
+    neighbour: Any = None,
+    obstacle: Any = None,
+    *,
+    replace: bool = False,
+    **options: Any,
+) -> ControllerKind:
+    """Register a controller kind: a :class:`ControllerKind`, or a pairwise plug-in law.
 
-    A name already registered is refused unless ``replace``.
+    ``register_controller(kind)`` registers a kind built elsewhere (the built-in modules,
+    :func:`mesc.plugins.pairwise_controller`); ``register_controller(name, params, target,
+    neighbour, obstacle, **options)`` builds a pairwise plug-in first (its contract and
+    ``options`` in :mod:`mesc.plugins`).  A name already registered is refused unless
+    ``replace``.  Returns the registered kind.
     """
+    if isinstance(kind, str):
+        from .plugins import pairwise_controller
+
+        if params is None or target is None:
+            raise ParameterError(
+                f"plug-in {kind!r}: register_controller(name, params, target, ...) needs "
+                "the parameter dataclass and the target term"
+            )
+        kind = pairwise_controller(kind, params, target, neighbour, obstacle, **options)
+    elif params is not None or target is not None or options:
+        raise ParameterError("register_controller(kind) takes a ControllerKind alone")
     if not isinstance(kind, ControllerKind):
         raise ParameterError(f"`kind` must be a ControllerKind, got {type(kind).__name__}")
     if not kind.name.isidentifier():
         raise ParameterError(f"controller kind name must be an identifier, got {kind.name!r}")
+    _load_builtin()
     for n in (kind.name, *kind.aliases):
         if (n in _KINDS or n in _ALIASES) and not replace:
             raise ParameterError(f"controller kind {n!r} is already registered")
@@ -116,13 +144,34 @@ def register_controller(kind: ControllerKind, *, replace: bool = False) -> Contr
     return kind
 
 
+def _from_entry_point(name: str) -> ControllerKind | None:
+    """The installed plug-in named ``name`` (group ``mesc.controllers``), loaded and
+    registered on first use; ``None`` if there is none."""
+    from .plugins import CONTROLLER_GROUP, entry_points, load_entry_point
+
+    ep = entry_points(CONTROLLER_GROUP).get(name)
+    if ep is None:
+        return None
+    kind = load_entry_point(CONTROLLER_GROUP, ep)
+    if not isinstance(kind, ControllerKind):
+        raise ParameterError(
+            f"plug-in {name!r} (entry point {ep.value!r}) must give a ControllerKind, "
+            f"got {type(kind).__name__}"
+        )
+    return register_controller(kind, replace=True)
+
+
 def get_controller(name: str, where: str = "controller.kind") -> ControllerKind:
-    """The kind registered under ``name`` (or an alias); an unknown name lists the kinds."""
+    """The kind registered under ``name`` (or an alias), loading an installed plug-in of
+    that name; an unknown name lists the kinds."""
     _load_builtin()
     if isinstance(name, str):
         name = _ALIASES.get(name, name)
         if name in _KINDS:
             return _KINDS[name]
+        found = _from_entry_point(name)
+        if found is not None:
+            return found
     raise ParameterError(
         f"`{where}` must be a registered controller kind ({', '.join(map(repr, kinds()))}), "
         f"got {name!r}"
@@ -135,9 +184,12 @@ def canonical(name: str) -> str:
 
 
 def kinds() -> list[str]:
-    """Names of the registered kinds, in registration order."""
+    """Names of the registered kinds, in registration order, then the installed plug-ins
+    not loaded yet."""
+    from .plugins import CONTROLLER_GROUP, entry_points
+
     _load_builtin()
-    return list(_KINDS)
+    return list(_KINDS) + [n for n in entry_points(CONTROLLER_GROUP) if n not in _KINDS]
 
 
 def owners_of(field_name: str) -> list[str]:

@@ -14,6 +14,7 @@ as a :class:`~mesc.errors.SimulationDivergedError` naming the robot and the time
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -48,8 +49,10 @@ class Result:
         First time (s) a pursuer touched another pursuer, an evader or an obstacle (centre
         distance below the sum of the radii); ``nan`` if never.
     status : ndarray, shape (B,)
-        0 for a finished game, 1 for a numerical blow-up (its ``final_state`` is the last
-        good sample, and its recorded samples after the failure are NaN).
+        0 for a finished game, 1 for a numerical blow-up, 2 for a non-finite velocity
+        command (a controller or evader strategy gave it, :meth:`command_source`).  A
+        failed game's ``final_state`` is its last good sample, and its recorded samples
+        after the failure are NaN.
     fail_robot, fail_time : ndarray, shape (B,)
         Robot index and time (s) of a blow-up (-1 / nan otherwise).
     batch : Batch
@@ -122,9 +125,32 @@ class Result:
         bad = np.flatnonzero(self.status != 0)
         if bad.size:
             b = int(bad[0])
+            robot = int(self.fail_robot[b])
+            source = self.command_source(b) if self.status[b] == 2 else None
             raise SimulationDivergedError(
-                b, self.batch.names[self.fail_robot[b]], float(self.fail_time[b])
+                b, self.batch.names[robot], float(self.fail_time[b]), source
             )
+
+    def command_source(self, b: int) -> str:
+        """What computes the command of game ``b``'s failed robot: its controller kind or
+        its evader strategy (with the plug-in it comes from)."""
+        from .controllers import get_controller
+        from .evaders import strategy_of
+
+        robot = int(self.fail_robot[b])
+        n_p = self.batch.n_pursuers
+        if robot < n_p:
+            spec: Any = get_controller(self.batch.kinds[b])
+            what = f"controller kind {spec.name!r}"
+        else:
+            sc = self.scenario(b)
+            strat = None if sc is None else sc.evaders[robot - n_p].strategy
+            spec = strategy_of(strat)
+            if spec is None:
+                return "the evader's schedule"
+            what = f"evader strategy {spec.name!r}"
+        info = getattr(spec, "plugin", None)
+        return what if info is None else f"{what} ({info.describe()})"
 
 
 def simulate(

@@ -30,16 +30,27 @@ class SimulationDivergedError(MescError, RuntimeError):
         Name of the robot whose state diverged (``"pursuer 2"``, ``"evader 0"``).
     time : float
         Simulation time (s) of the first sample where the divergence was detected.
+    source : str or None
+        What gave the robot a non-finite command (``"controller kind 'x' (plug-in from
+        module m)"``), when that was the cause; ``None`` for a blow-up of the state.
     """
 
-    def __init__(self, game: int, robot: str, time: float) -> None:
+    def __init__(self, game: int, robot: str, time: float, source: str | None = None) -> None:
         self.game = game
         self.robot = robot
         self.time = time
-        super().__init__(
-            f"numerical blow-up: {robot} of game {game} diverged at t = {time:.3f} s "
-            "(state non-finite or above the divergence bounds); nothing was written"
-        )
+        self.source = source
+        if source is None:
+            text = (
+                f"numerical blow-up: {robot} of game {game} diverged at t = {time:.3f} s "
+                "(state non-finite or above the divergence bounds)"
+            )
+        else:
+            text = (
+                f"non-finite command: {source} gave {robot} of game {game} a non-finite "
+                f"velocity command at t = {time:.3f} s"
+            )
+        super().__init__(text + "; nothing was written")
 
 
 class OutputError(MescError):

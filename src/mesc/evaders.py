@@ -230,6 +230,8 @@ class MotionStrategy:
         The strategy reads the mover's schedule (``velocity`` / ``schedule`` in the file).
     realize : callable or None
         ``realize(params, heading, duration, rng) -> Schedule``.
+    plugin : mesc.plugins.PluginInfo or None
+        Where a plug-in comes from (``None`` for the built-in strategies).
     """
 
     name: str
@@ -238,6 +240,7 @@ class MotionStrategy:
     pack: Any
     uses_motion: bool = False
     realize: Any = None
+    plugin: Any = None
 
 
 _STRATEGIES: dict[str, MotionStrategy] = {}
@@ -255,9 +258,24 @@ def register_strategy(strategy: MotionStrategy, *, replace: bool = False) -> Mot
     return strategy
 
 
+def register_evader(
+    name: str, params: type, command: Any, *, uses_motion: bool = False, replace: bool = False
+) -> MotionStrategy:
+    """Register an evader plug-in: ``command(x, y, X, Y, n_p, ln, base_vx, base_vy, p) ->
+    (vx, vy)`` with a frozen dataclass of at most three float parameters (contract in
+    :mod:`mesc.plugins`).  Returns the registered strategy."""
+    from .plugins import evader_strategy
+
+    return register_strategy(
+        evader_strategy(name, params, command, uses_motion=uses_motion), replace=replace
+    )
+
+
 def strategies() -> list[str]:
-    """Names of the registered strategies."""
-    return list(_STRATEGIES)
+    """Names of the registered strategies, then the installed plug-ins not loaded yet."""
+    from .plugins import EVADER_GROUP, entry_points
+
+    return list(_STRATEGIES) + [n for n in entry_points(EVADER_GROUP) if n not in _STRATEGIES]
 
 
 def strategy_of(obj) -> MotionStrategy | None:
@@ -274,11 +292,26 @@ def strategy_of(obj) -> MotionStrategy | None:
 
 
 def strategy_named(name: str) -> MotionStrategy:
-    """The strategy registered under ``name``."""
+    """The strategy registered under ``name``, loading an installed plug-in of that name."""
     if name not in _STRATEGIES:
-        raise ScenarioError(
-            f"unknown motion strategy {name!r}; registered: {', '.join(map(repr, _STRATEGIES))}"
-        )
+        from .errors import ParameterError
+        from .plugins import EVADER_GROUP, entry_points, load_entry_point
+
+        ep = entry_points(EVADER_GROUP).get(name)
+        if ep is None:
+            raise ScenarioError(
+                f"unknown motion strategy {name!r}; registered: {', '.join(map(repr, strategies()))}"
+            )
+        try:
+            found = load_entry_point(EVADER_GROUP, ep)
+        except ParameterError as exc:
+            raise ScenarioError(str(exc)) from None
+        if not isinstance(found, MotionStrategy):
+            raise ScenarioError(
+                f"plug-in {name!r} (entry point {ep.value!r}) must give a MotionStrategy, "
+                f"got {type(found).__name__}"
+            )
+        register_strategy(found, replace=True)
     return _STRATEGIES[name]
 
 

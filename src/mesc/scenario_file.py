@@ -178,7 +178,7 @@ def _from_table(ctx: _Ctx, cls, table: Any, path: str):
             kw[f.name] = value
     try:
         return cls(**kw)
-    except MescError as exc:
+    except (MescError, ValueError, TypeError) as exc:  # a plug-in's dataclass may raise these
         import re
 
         # the dataclass names its field (`flee.speed`): name it by its place in the file
@@ -242,7 +242,9 @@ def _controller(ctx: _Ctx, table: Any):
         k = ctx.text(ctl["kind"], "controller.kind")
         try:
             kind = get_controller(k).name
-        except MescError:
+        except MescError as exc:
+            if k in kinds():  # an installed plug-in that failed to load: say why
+                raise ScenarioError(f"{ctx.source}: `controller.kind`: {exc}") from None
             raise ctx.fail(
                 "controller.kind",
                 f"must be a registered controller kind ({', '.join(map(repr, kinds()))}; "

@@ -98,6 +98,7 @@ BlockState = namedtuple(
         "fail_robot", "fail_t", "t_end",  # (nl,) blow-up robot, its time, last good time
         "next_alloc",  # (nl,) time of the next balanced allocation
         "k",  # (2,) int, the sample the block is at, and its live lanes
+        "fail_cause",  # (nl,) int, why the lane stopped: 0 no, 1 blow-up, 2 bad command
     ],
 )  # fmt: skip
 
@@ -264,7 +265,7 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
         np.full((3, nl), np.inf), np.full((3, nl), np.nan), np.full((3, nl), np.nan),
         np.full(nl, -1.0), np.full((n_e, nl), -1.0), np.ones(nl, dtype=np.bool_),
         np.full(nl, -1, dtype=np.int64), np.full(nl, np.nan), np.zeros(nl), np.zeros(nl),
-        np.array([0, nl], dtype=np.int64),
+        np.array([0, nl], dtype=np.int64), np.zeros(nl, dtype=np.int64),
     )  # fmt: skip
     # every array a loop writes is an allocation of its own: rows of one array written in
     # the same loop look possibly overlapping to the compiler, which then does not vectorise
@@ -303,7 +304,7 @@ def store_block(S, W, n_e, final, mins, mins_t, contact_t, status, fail_robot, f
             mins[b, q] = S.mins[q, ln]
             mins_t[b, q] = S.mins_t[q, ln]
             contact_t[b, q] = S.contact_t[q, ln]
-        status[b] = 0 if S.active[ln] else 1
+        status[b] = 0 if S.active[ln] else S.fail_cause[ln]
         fail_robot[b] = S.fail_robot[ln]
         fail_t[b] = S.fail_t[ln]
         for r in range(n_r):
@@ -720,7 +721,9 @@ def check_commit(S, W, full, k):
 
     A lane fails when any robot's new state is non-finite or above the divergence bounds;
     it keeps its last good state (one consistent instant), with the first failing robot and
-    the time ``(k + 1) T`` reported.  Returns the number of live lanes.
+    the time ``(k + 1) T`` reported, and the cause: 2 when that robot's command of sample
+    ``k`` was not finite (a controller or evader strategy gave it: reported at ``k T``),
+    else 1.  Returns the number of live lanes.
     """
     n_r, nl = S.x.shape
     P = W.P
@@ -749,9 +752,12 @@ def check_commit(S, W, full, k):
     live = 0
     for ln in range(nl):
         if S.active[ln] and W.fb[ln] >= 0:
+            r = W.fb[ln]
             S.active[ln] = False
-            S.fail_robot[ln] = W.fb[ln]
-            S.fail_t[ln] = (k + 1) * dt
+            S.fail_robot[ln] = r
+            finite = math.isfinite(S.ux[r, ln] + S.uy[r, ln])  # its command of sample k
+            S.fail_cause[ln] = 1 if finite else 2
+            S.fail_t[ln] = (k + 1) * dt if finite else k * dt
             S.t_end[ln] = k * dt
         live += 1 if S.active[ln] else 0
     S.k[1] = live

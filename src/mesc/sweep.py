@@ -245,6 +245,23 @@ class SweepSpec:
         return sc.realize(seed), values
 
 
+def sweep_plugins(spec: SweepSpec) -> tuple[list[str], list[str]]:
+    """The controller kinds and evader strategies a sweep runs (the scenario's, and a
+    ``controller.kind`` grid axis's)."""
+    from .controllers import get_controller
+    from .evaders import strategy_of
+
+    kinds = [spec.scenario.controller.kind, *map(str, spec.grid.get("controller.kind", []))]
+    names = list(dict.fromkeys(get_controller(k).name for k in kinds))
+    strategies = []
+    movers: list[Any] = [*spec.scenario.evaders, *spec.scenario.obstacles]
+    for mover in movers:
+        strat = strategy_of(mover.strategy)
+        if strat is not None and strat.name not in strategies:
+            strategies.append(strat.name)
+    return names, strategies
+
+
 def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     """Simulate a block of rows; return the table columns (one entry per game)."""
     from .engine import simulate
@@ -315,6 +332,7 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     cols["diverged"] = ~ok
     cols["diverged_robot"] = res.fail_robot.copy()
     cols["diverged_t_s"] = res.fail_time.copy()
+    cols["diverged_command"] = res.status == 2  # a non-finite command, not the state
     # a diverged game has no valid metrics: blank them instead of writing garbage
     for key in list(cols):
         if key.startswith(("min_", "final_", "formation_")):
@@ -322,13 +340,19 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     return cols
 
 
-def run_rows(manifest: dict, lo: int, hi: int) -> bytes:
-    """Run table rows ``lo`` to ``hi - 1`` of a sweep; Parquet bytes (what workers return)."""
+def run_rows(manifest: dict, lo: int, hi: int, plugins: Sequence[str] = ()) -> bytes:
+    """Run table rows ``lo`` to ``hi - 1`` of a sweep; Parquet bytes (what workers return).
+
+    ``plugins``: modules to import first, whose import registers the Python-registered
+    plug-ins the sweep names (:func:`mesc.plugins.worker_modules`)."""
     import io
 
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    from .plugins import import_modules
+
+    import_modules(list(plugins))
     spec = SweepSpec.from_manifest(manifest)
     table = pa.table(_row_block(spec, range(lo, min(hi, spec.total))))
     buf = io.BytesIO()
@@ -551,6 +575,7 @@ def run_sweep(
     import pyarrow.parquet as pq
 
     from ._output import provenance
+    from .plugins import worker_modules
 
     out = Path(out)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -566,6 +591,9 @@ def run_sweep(
     if not str(out).strip():
         raise OutputError("`--out` must name a folder, got an empty string")
     manifest = spec.to_manifest()
+    # worker processes register the Python-registered plug-ins by importing their modules;
+    # one defined in __main__ cannot be, and is refused here rather than run as unknown
+    mods = worker_modules(*sweep_plugins(spec)) if scheduler is not None or workers > 1 else []
     client = None
     if scheduler is not None:
         try:
@@ -632,9 +660,9 @@ def run_sweep(
                 progress(games_done, spec.total, time.perf_counter() - t0)
 
         if client is not None:
-            _run_dask(client, manifest, blocks(), finished)
+            _run_dask(client, manifest, blocks(), finished, mods)
         elif workers > 1:
-            _run_pool(manifest, blocks(), workers, finished)
+            _run_pool(manifest, blocks(), workers, finished, mods)
         else:
             for c, lo, hi in blocks():
                 finished((c, lo, hi), run_rows(manifest, lo, hi))
@@ -644,7 +672,9 @@ def run_sweep(
     return out
 
 
-def _run_dask(client: Any, manifest: dict, blocks: Iterator, finished: Callable) -> None:
+def _run_dask(
+    client: Any, manifest: dict, blocks: Iterator, finished: Callable, mods: list[str]
+) -> None:
     """Run ``blocks`` on a Dask cluster, a bounded number of them in flight."""
     from distributed import as_completed
 
@@ -656,7 +686,7 @@ def _run_dask(client: Any, manifest: dict, blocks: Iterator, finished: Callable)
         block = next(todo, None)
         if block is None:
             return None
-        fut = client.submit(run_rows, manifest, block[1], block[2], pure=False)
+        fut = client.submit(run_rows, manifest, block[1], block[2], mods, pure=False)
         futures[fut] = block
         return fut
 
@@ -669,7 +699,9 @@ def _run_dask(client: Any, manifest: dict, blocks: Iterator, finished: Callable)
                 ac.add(nxt)
 
 
-def _run_pool(manifest: dict, blocks: Iterator, workers: int, finished: Callable) -> None:
+def _run_pool(
+    manifest: dict, blocks: Iterator, workers: int, finished: Callable, mods: list[str]
+) -> None:
     """Run ``blocks`` in local worker processes, a bounded number in flight; on any
     exception (Ctrl-C, SIGTERM, a failed block) stop the workers at once."""
     import multiprocessing as mp
@@ -687,7 +719,7 @@ def _run_pool(manifest: dict, blocks: Iterator, workers: int, finished: Callable
 
     def fill(n: int) -> None:
         for block in itertools.islice(todo, n):
-            running[pool.submit(run_rows, manifest, block[1], block[2])] = block
+            running[pool.submit(run_rows, manifest, block[1], block[2], mods)] = block
 
     main = threading.current_thread() is threading.main_thread()
     try:
