@@ -4,7 +4,6 @@ the "plug-in as costly as MESC" of ``plugin_rate.py``.  Importing it registers t
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from numba import njit
@@ -30,12 +29,9 @@ R = rows(PairwiseEscParams)
 
 
 @njit
-def target(x, y, vx, vy, tx, ty, tvx, tvy, t, p):
-    dx = x - tx
-    dy = y - ty
-    h = math.sqrt(dx * dx + dy * dy) - p[R.dist_it]
-    c = p[R.gain] * p[R.gain_at] * h
-    return tvx - c * dx, tvy - c * dy
+def target(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
+    c = p[R.gain] * p[R.gain_at] * (d - p[R.dist_it])
+    return tvx - c * (x - tx), tvy - c * (y - ty)
 
 
 @njit

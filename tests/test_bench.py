@@ -15,11 +15,16 @@ def test_bench_reports_every_engine_and_the_ratio_of_the_same_run():
     assert r["ratio"] == r["engine_scenario_steps_per_s"] / r["reference_scenario_steps_per_s"]
     text = format_bench(r)
     assert "blocks of up to 64" in text and "plain-Python" in text and "512-bit" not in text
+    assert r["mesc_scenario_steps_per_s"] is None and "/ MESC" not in text  # it is MESC
 
 
 def test_bench_runs_any_registered_kind_and_refuses_an_unknown_one():
     r = run_bench(games=4, steps=20, reference_steps=5, repeats=1, controller="pure_pursuit")
     assert r["controller"] == "pure_pursuit" and r["engine_scenario_steps_per_s"] > 0
+    # measured beside the built-in MESC on the same games, in the same run
+    mesc_rate = r["mesc_scenario_steps_per_s"]
+    assert mesc_rate > 0 and r["controller_vs_mesc"] == r["engine_scenario_steps_per_s"] / mesc_rate
+    assert "pure_pursuit / MESC" in format_bench(r)
     out = subprocess.run(
         [sys.executable, "-m", "mesc.cli", "bench", "--controller", "nope"],
         capture_output=True,

@@ -47,7 +47,7 @@ R = rows(ProbeParams)
 
 
 @njit
-def probe_target(x, y, vx, vy, tx, ty, tvx, tvy, t, p):
+def probe_target(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
     if t >= p[R.nan_after]:
         return math.nan, 0.0
     return tvx + p[R.gain] * (tx - x), tvy + p[R.gain] * (ty - y)
@@ -340,7 +340,7 @@ class _P:
     gain: float = 1.0
 
 
-def _ok(x, y, vx, vy, tx, ty, tvx, tvy, t, p):
+def _ok(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
     return p[0] * (tx - x), p[0] * (ty - y)
 
 
@@ -348,22 +348,22 @@ def _three(x, y, p):
     return 0.0, 0.0
 
 
-def _string(x, y, vx, vy, tx, ty, tvx, tvy, t, p):
+def _string(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
     return "fast", 1.0
 
 
-def _one(x, y, vx, vy, tx, ty, tvx, tvy, t, p):
+def _one(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
     return x
 
 
-def _untyped(x, y, vx, vy, tx, ty, tvx, tvy, t, p):
+def _untyped(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
     return object(), 0.0
 
 
 @pytest.mark.parametrize(
     ("kwargs", "needle"),
     [
-        ({"target": _three}, "`target` must take 10 arguments"),
+        ({"target": _three}, "`target` must take 11 arguments"),
         ({"target": _string}, "`target` must return two floats"),
         ({"target": _one}, "`target` must return two floats"),
         ({"target": _untyped}, "`target` does not compile"),

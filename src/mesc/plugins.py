@@ -12,16 +12,18 @@ Controller plug-ins: a *pairwise* law
 -------------------------------------
 The command of pursuer ``i`` (earth frame, m/s, before the speed limit) is a sum::
 
-    u_i = target(x, y, vx, vy, tx, ty, tvx, tvy, t, p)
+    u_i = target(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p)
           + sum over sensed neighbours j   neighbour(x, y, xj, yj, d, p)
           + sum over sensed obstacles k    obstacle(x, y, ox, oy, d, radius, p)
 
 ``(x, y)``, ``(vx, vy)``: the pursuer's position (m) and earth-frame velocity (m/s);
 ``(tx, ty)``, ``(tvx, tvy)``: its target's position and velocity (the feed-forward the
-scenario's ``target_velocity`` selects); ``t``: time (s); ``d``: centre distance (m);
+scenario's ``target_velocity`` selects); ``t``: time (s); ``d``: centre distance (m) to
+the target, neighbour or obstacle;
 ``radius``: the obstacle's radius (m; a pursuer of another group counts as an obstacle of
-the robots' body radius, as in eq. (31)); ``p``: the plug-in's parameters, a float array
-read by name through :func:`rows` (``p[R.gain]``).  Each function returns a pair of floats.
+the robots' body radius, as in eq. (31)); ``p``: the plug-in's parameters, a tuple of
+floats read by name through :func:`rows` (``p[R.gain]``).  Each function returns a pair of
+floats.
 
 Sensing is the driver's (:func:`mesc.stages.sense`): neighbours are the pursuers of the same
 group within ``controller.d_range`` (every pursuer with ``ignores_range``), obstacles those
@@ -60,6 +62,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from ._jit import file_hash, kernel, specialise
 from .errors import ParameterError
@@ -72,7 +75,7 @@ CONTROLLER_GROUP = "mesc.controllers"
 EVADER_GROUP = "mesc.evaders"
 
 #: Arguments of the three terms of a pairwise law, and of an evader command (in order).
-TARGET_ARGS = ("x", "y", "vx", "vy", "tx", "ty", "tvx", "tvy", "t", "p")
+TARGET_ARGS = ("x", "y", "vx", "vy", "tx", "ty", "tvx", "tvy", "d", "t", "p")
 NEIGHBOUR_ARGS = ("x", "y", "xj", "yj", "d", "p")
 OBSTACLE_ARGS = ("x", "y", "ox", "oy", "d", "radius", "p")
 EVADER_ARGS = ("x", "y", "X", "Y", "n_p", "ln", "base_vx", "base_vy", "p")
@@ -223,8 +226,8 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
                 S.th[i, ln], S.q3[i, ln], S.q4[i, ln], P[ROW.axle_offset, ln], full
             )
             W.gx[i, ln], W.gy[i, ln] = TARGET(  # noqa: F821 - bound by specialise
-                S.x[i, ln], S.y[i, ln], vx, vy, S.x[ti, ln], S.y[ti, ln], tvx, tvy, t,
-                W.KP[:, ln],
+                S.x[i, ln], S.y[i, ln], vx, vy, S.x[ti, ln], S.y[ti, ln], tvx, tvy,
+                W.dpe_ownd[i, ln], t, to_fixed_tuple(W.KP[:, ln], NK),  # noqa: F821
             )  # fmt: skip
         if PAIRS:  # noqa: F821
             for j in range(n_p):
@@ -238,10 +241,9 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
                     pair = same & (d2 < P[ROW.d_range2, ln])
                     other = (not same) & (d2 < P[ROW.r_obs2, ln])
                     xi, yi, xj, yj = S.x[i, ln], S.y[i, ln], S.x[j, ln], S.y[j, ln]
-                    ax, ay = NEIGHBOUR(xi, yi, xj, yj, d, W.KP[:, ln])  # noqa: F821
-                    bx, by = OBSTACLE(  # noqa: F821
-                        xi, yi, xj, yj, d, P[ROW.body_radius, ln], W.KP[:, ln]
-                    )
+                    p = to_fixed_tuple(W.KP[:, ln], NK)  # noqa: F821
+                    ax, ay = NEIGHBOUR(xi, yi, xj, yj, d, p)  # noqa: F821
+                    bx, by = OBSTACLE(xi, yi, xj, yj, d, P[ROW.body_radius, ln], p)  # noqa: F821
                     gx = W.gx[i, ln]
                     gy = W.gy[i, ln]
                     W.gx[i, ln] = gx + ax if pair else (gx + bx if other else gx)
@@ -260,7 +262,8 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
                         dy = S.y[i, ln] - S.oy[o, ln]
                         bx, by = OBSTACLE(  # noqa: F821
                             S.x[i, ln], S.y[i, ln], S.ox[o, ln], S.oy[o, ln],
-                            math.sqrt(dx * dx + dy * dy), W.orad[o, ln], W.KP[:, ln],
+                            math.sqrt(dx * dx + dy * dy), W.orad[o, ln],
+                            to_fixed_tuple(W.KP[:, ln], NK),  # noqa: F821
                         )  # fmt: skip
                         gx = gx + bx
                         gy = gy + by
@@ -275,7 +278,7 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
                     if d2 < P[ROW.r_obs2, ln]:
                         bx, by = OBSTACLE(  # noqa: F821
                             S.x[i, ln], S.y[i, ln], S.ox[o, ln], S.oy[o, ln], math.sqrt(d2),
-                            W.orad[o, ln], W.KP[:, ln],
+                            W.orad[o, ln], to_fixed_tuple(W.KP[:, ln], NK),  # noqa: F821
                         )  # fmt: skip
                         W.gx[i, ln] = W.gx[i, ln] + bx
                         W.gy[i, ln] = W.gy[i, ln] + by
@@ -329,9 +332,10 @@ def pairwise_controller(
             f"plug-in {name!r}: {params.__name__} may not reuse the names of the shared "
             f"[controller] fields, got {', '.join(clash)}"
         )
-    p0 = np.zeros(max(len(fields(params)), 1))
+    nk_rows = max(len(fields(params)), 1)
+    p0 = (0.0,) * nk_rows  # the parameters reach the terms as a tuple (no array view)
     tk = _check_function(name, "target", target, TARGET_ARGS)
-    _probe(name, "target", tk, (0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, p0))
+    _probe(name, "target", tk, (0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.4, 0.0, p0))
     nk = ok = None
     if neighbour is not None:
         nk = _check_function(name, "neighbour", neighbour, NEIGHBOUR_ARGS)
@@ -344,7 +348,7 @@ def pairwise_controller(
         _pairwise_stage, tag[:100], inline=True, TARGET=tk,
         NEIGHBOUR=nk if nk is not None else _zero_neighbour,
         OBSTACLE=ok if ok is not None else _zero_obstacle,
-        PAIRS=nk is not None or ok is not None, OBSTACLES=ok is not None,
+        PAIRS=nk is not None or ok is not None, OBSTACLES=ok is not None, NK=nk_rows,
     )  # fmt: skip
     return ControllerKind(
         name,

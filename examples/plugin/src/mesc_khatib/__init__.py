@@ -64,11 +64,10 @@ def _firas(x, y, ox, oy, d, rho, p):
 
 
 @njit
-def khatib_target(x, y, vx, vy, tx, ty, tvx, tvy, t, p):
+def khatib_target(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
     """The target's velocity plus the attraction to the goal point at ``standoff``."""
     dx = x - tx
     dy = y - ty
-    d = math.sqrt(dx * dx + dy * dy)
     if d > 0.0:
         gx = tx + p[K.standoff] * dx / d
         gy = ty + p[K.standoff] * dy / d
