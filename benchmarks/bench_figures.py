@@ -6,7 +6,7 @@ Run: ``.venv/bin/python benchmarks/bench_figures.py [--pursuers 200 500]``.
 * ms per frame of :func:`mesc.envs.render.render_frame` at 400 x 400 (the environments'
   ``rgb_array``), on a state of the paper's game;
 * a crowd of N pursuers, 5 s game recorded at every sample: time to draw the figures of
-  ``mesc run`` and the child's peak resident memory.
+  ``mesc run`` and the child's own peak resident memory (``VmHWM``).
 """
 
 import argparse
@@ -33,8 +33,12 @@ out = tempfile.mkdtemp()
 for name, fig in pl.game_figures(res).items():
     fig.savefig(f"{out}/{name}.png", dpi=110); plt.close(fig)
 t2 = time.perf_counter()
+try:  # this process's own peak: ru_maxrss carries over exec the parent's peak (Linux)
+    peak = next(int(ln.split()[1]) for ln in open("/proc/self/status") if ln.startswith("VmHWM:"))
+except OSError:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(json.dumps({"pursuers": n, "simulate_s": round(t1 - t0, 2), "figures_s": round(t2 - t1, 2),
-                  "peak_MB": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)}))
+                  "peak_MB": round(peak / 1024)}))
 """
 
 

@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import matplotlib
 
@@ -161,38 +162,83 @@ def test_two_evaders_are_distinguishable():
     plt.close(fig)
 
 
-@pytest.mark.xfail(
-    reason="open: after the one-driver change the child peaks at about 2 GB (issue #14's "
-    "1 GB target, measured 285 MB before the change); not yet traced",
-    strict=False,
-)
-def test_200_pursuer_game_with_figures_stays_under_1_gb():
-    # the peak of the run and its figures, not of compiling the driver: compile it here
-    # first (the child then loads it from the on-disk cache)
-    import mesc
+def _own_peak_kb() -> str:
+    """Code for a child process printing its own peak resident memory (kB).
 
+    ``VmHWM`` of /proc/self/status, the high-water mark of this process's address space,
+    which ``exec`` starts afresh; not ``getrusage().ru_maxrss``: Linux carries that over
+    ``exec`` from the process that spawned the child, so a child of a pytest process that
+    once held 2 GB reports 2 GB whatever it does itself.
+    """
+    return (
+        "next(int(line.split()[1]) for line in open('/proc/self/status') "
+        "if line.startswith('VmHWM:'))"
+    )
+
+
+def test_child_peak_memory_is_its_own_not_the_parents():
+    # the measurement itself: a parent that touched 300 MB must not raise the child's peak
+    if not Path("/proc/self/status").exists():
+        pytest.skip("peak memory is read from /proc/self/status (Linux)")
+    big = np.ones(300 * 2**20 // 8)
+    code = f"print({_own_peak_kb()})"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    del big
+    assert int(run.stdout) < 100 * 1024
+
+
+def test_200_pursuer_game_with_figures_stays_under_1_gb(tmp_path):
+    # issue #14: a 200-pursuer, 5 s game recorded at every sample, as `mesc run` writes it
+    # (metrics, trajectory.nc, figures), in under 1 GB.  The peak of the run, not of
+    # compiling the driver: compile it here first (the child loads it from the disk cache).
+    if not Path("/proc/self/status").exists():
+        pytest.skip("peak memory is read from /proc/self/status (Linux)")
     mesc.simulate(_crowd(200, 0.05))
     code = textwrap.dedent(
-        """
-        import json, resource, sys, tempfile
+        f"""
+        import json, sys
         sys.path.insert(0, "tests")
         import matplotlib; matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        import mesc
-        from mesc import plotting as pl
+        from mesc.runner import run_to_folder
         from test_plotting import _crowd
-        res = mesc.simulate(_crowd(200, 5.0))
-        out = tempfile.mkdtemp()
-        names = []
-        for name, fig in pl.game_figures(res).items():
-            fig.savefig(f"{out}/{name}.png", dpi=110); plt.close(fig); names.append(name)
-        print(json.dumps({"rss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, "figs": names}))
+        sc = _crowd(200, 5.0)
+        sc = sc.replace(simulation=sc.simulation.replace(record_every=1))
+        metrics = run_to_folder(sc, sys.argv[1])
+        print(json.dumps({{"peak_kb": {_own_peak_kb()}, "n_pursuers": len(sc.pursuers)}}))
         """
     )
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    out = tmp_path / "crowd"
+    run = subprocess.run(
+        [sys.executable, "-c", code, str(out)], capture_output=True, text=True, check=True
+    )
     info = json.loads(run.stdout.strip().splitlines()[-1])
-    assert set(info["figs"]) == {"trajectories", "pursuer_pursuer", "pursuer_evader"}
-    assert info["rss_kb"] < 1024 * 1024, info
+    assert info["n_pursuers"] == 200
+    ds = mesc.load_trajectory(out / "trajectory.nc")
+    assert ds.sizes == {"time": 1001, "robot": 201}  # every sample of every robot kept
+    assert {p.name for p in out.glob("*.png")} == {
+        "trajectories.png",
+        "pursuer_pursuer.png",
+        "pursuer_evader.png",
+    }
+    assert info["peak_kb"] < 1024 * 1024, info
+
+
+def test_distance_curves_memory_grows_linearly_with_the_pursuers():
+    # each pursuer's nearest fellow, not a (T, P, P) matrix: 4x the pursuers take about 4-6x
+    # the memory (measured 0.23 -> 1.3 MB), a pairwise matrix 16x (32 MB for 200 here)
+    import tracemalloc
+
+    peaks = {}
+    for n in (50, 200):
+        res = mesc.simulate(_crowd(n, 5.0))
+        pl.distance_curves(res, "pursuer_pursuer")  # imports (scipy) outside the trace
+        tracemalloc.start()
+        for which in ("pursuer_pursuer", "pursuer_evader"):
+            pl.distance_curves(res, which)
+        peaks[n] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    assert peaks[200] < 8 * peaks[50], peaks
+    assert peaks[200] < 20 * 101 * 201 * 8, peaks  # a few (T, R) arrays
 
 
 # ---------------------------------------------------------------- frames and animation

@@ -59,9 +59,9 @@ def _is_autopilot(result: Result, b: int) -> bool:
 
 
 def robot_label(result: Result, r: int, b: int = 0) -> str:
-    """Name of robot ``r`` in figures: ``"robot"`` in an autopilot test, else its name."""
-    if _is_autopilot(result, b) and result.batch.n_robots == 1:
-        return "robot"
+    """Name of robot ``r`` in figures: its name in the batch (``"pursuer 0"``, ...;
+    ``"robot"`` in an autopilot test, see :attr:`mesc.world.Scenario.robot_names`), the
+    same as in ``trajectory.nc`` and the replay."""
     return result.batch.names[r]
 
 

@@ -33,10 +33,20 @@ def describe(sc: Scenario) -> str:
         drawn += f", allocation {sc.allocation.rule} every {sc.allocation.period:g} s"
     moving = sum(1 for o in sc.obstacles if o.velocity != (0.0, 0.0))
     moving_txt = f" ({moving} moving)" if moving else ""
+    timing = (
+        f"model {sc.simulation.model}, {sc.simulation.duration:g} s at dt = {sc.simulation.dt:g} s"
+    )
+    if sc.kind == "autopilot" and not sc.pursuers:
+        # no game: the robots follow their schedules, no controller acts (names as in
+        # Scenario.robot_names)
+        return (
+            f"{sc.name} ({sc.kind}): {len(sc.evaders)} robot(s) following velocity schedules, "
+            f"{len(sc.obstacles)} obstacle(s){moving_txt}; {timing}"
+        )
     return (
         f"{sc.name} ({sc.kind}): {len(sc.pursuers)} pursuer(s), {len(sc.evaders)} evader(s), "
-        f"{len(sc.obstacles)} obstacle(s){moving_txt}{drawn}; controller {sc.controller.kind}, model "
-        f"{sc.simulation.model}, {sc.simulation.duration:g} s at dt = {sc.simulation.dt:g} s"
+        f"{len(sc.obstacles)} obstacle(s){moving_txt}{drawn}; controller {sc.controller.kind}, "
+        f"{timing}"
     )
 
 

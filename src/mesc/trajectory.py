@@ -42,9 +42,12 @@ _ROBOT_VARS = {
 def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
     """Game ``b`` of a :class:`~mesc.engine.Result` as an :class:`xarray.Dataset`.
 
-    Dimensions ``time`` (s), ``robot`` (names ``"pursuer 0"``, ..., ``"evader 0"``) and
-    ``obstacle``; every variable carries ``units`` and ``long_name``.  The scenario (as
-    TOML text) and the metrics (as JSON) are stored in the attributes.
+    Dimensions ``time`` (s), ``robot`` (names ``"pursuer 0"``, ..., ``"evader 0"``; in an
+    autopilot test without pursuers, experiment A, ``"robot"`` or ``"robot 0"``, ...) and
+    ``obstacle``; the coordinate ``role`` says ``"pursuer"``, ``"evader"`` or ``"robot"``.
+    Every variable carries ``units`` and ``long_name``; ``target`` (the evader each
+    pursuer chases) is only written where there are pursuers.  The scenario (as TOML
+    text), its ``kind`` and the metrics (as JSON) are stored in the attributes.
     """
     import xarray as xr
 
@@ -54,6 +57,13 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
     if result.t.size == 0:
         raise ParameterError("the result has no recorded trajectory (record_every = 0)")
     batch = result.batch
+    sc = scenario if scenario is not None else result.scenario(b)
+    kind = None if sc is None else sc.kind
+    n_p, n_r = batch.n_pursuers, batch.n_robots
+    # an autopilot test has no game: its robots follow schedules and nobody chases them
+    roles = ["pursuer"] * n_p + ["robot" if kind == "autopilot" and not n_p else "evader"] * (
+        n_r - n_p
+    )
     st = result.states()
     wp = result.waypoints()
     data = {
@@ -75,19 +85,13 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
         coords={
             "time": ("time", result.t, {"units": "s", "long_name": "simulation time"}),
             "robot": ("robot", np.array(batch.names)),
-            "role": (
-                "robot",
-                np.array(
-                    ["pursuer"] * batch.n_pursuers
-                    + ["evader"] * (batch.n_robots - batch.n_pursuers)
-                ),
-            ),
+            "role": ("robot", np.array(roles)),
         },
     )
-    if result.group is not None and result.group.shape[1] == result.t.size:
+    if n_p and result.group is not None and result.group.shape[1] == result.t.size:
         # evader chased (index), per robot; -1 for the evaders themselves
-        grp = np.full((result.t.size, batch.n_robots), -1, dtype=np.int64)
-        grp[:, : batch.n_pursuers] = result.group[b]
+        grp = np.full((result.t.size, n_r), -1, dtype=np.int64)
+        grp[:, :n_p] = result.group[b]
         ds["target"] = (
             ("time", "robot"),
             grp,
@@ -122,6 +126,8 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
             "status": int(result.status[b]),
         }
     )
+    if kind is not None:
+        ds.attrs["kind"] = kind
     if scenario is not None:
         from .scenario_file import dumps
 

@@ -346,7 +346,15 @@ class Scenario:
 
     @property
     def robot_names(self) -> list[str]:
-        """Names of the robots in engine order (pursuers, then evaders)."""
+        """Names of the robots in engine order (pursuers, then evaders).
+
+        An autopilot test without pursuers (experiment A) has no game, so its robots are
+        not evaders: ``"robot"`` (one) or ``"robot 0"``, ... (several).  These names are
+        used everywhere a robot is named (trajectory, figures, replay, errors).
+        """
+        if self.kind == "autopilot" and not self.pursuers:
+            n = len(self.evaders)
+            return ["robot"] if n == 1 else [f"robot {i}" for i in range(n)]
         return [f"pursuer {i}" for i in range(len(self.pursuers))] + [
             f"evader {i}" for i in range(len(self.evaders))
         ]
