@@ -216,7 +216,8 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
     ax.set_ylabel(f"v_{axis} (m/s)")
     ax.grid(True, alpha=0.3)
     ax.set_xlim(t[0], t[-1])
-    ax.legend(fontsize=8, loc="upper left")
+    # "best": a fixed corner hides a plateau (the first one of Fig. 6, the one enlarged)
+    ax.legend(fontsize=8, loc="best")
     ax.set_title(f"Fig. {6 if axis == 'x' else 7}: robot velocity on the {axis}-axis (earth frame)")
     # inset: the end of the plateau with the largest command
     big = int(np.argmax(np.abs(cmd)))
@@ -236,8 +237,14 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
         ins.set_ylim(lo - 1.5 * gap, hi + 1.5 * gap)
         ins.grid(True, alpha=0.3)
         ins.set_xlabel("time (s)")
-        ins.set_title(f"enlarged plateau: {100 * (1 - cruise):.1f} % below the command", fontsize=9)
-        ax.indicate_inset_zoom(ins, edgecolor="0.5")
+        ins.set_title(
+            f"enlarged plateau (t = {t[a]:.0f}-{t[end - 1]:.0f} s):\n"
+            f"{100 * (1 - cruise):.1f} % below the command",
+            fontsize=9,
+        )
+        # the box only: connectors to the panel beside it would cross the main plot's data
+        (x0, x1), (y0, y1) = ins.get_xlim(), ins.get_ylim()
+        ax.indicate_inset((x0, y0, x1 - x0, y1 - y0), edgecolor="0.5")
     else:
         ins.set_visible(False)
     _caption(

@@ -140,7 +140,9 @@ def replay_data(ds, max_frames: int = MAX_FRAMES) -> dict:
         obs = np.stack([ds["obstacle_x"].values[index], ds["obstacle_y"].values[index]], -1)
         obs_r = ds["obstacle_radius"].values
     par = _params(ds)
-    if par.get("autopilot") and n_r == 1:  # experiment A: the robot is no evader
+    # experiment A's robot is no evader: trajectory.nc names it "robot" (Scenario.robot_names);
+    # files written before that called it "evader 0"
+    if par.get("autopilot") and n_r == 1:
         names, roles = ["robot"], ["robot"]
     n_e = n_r - n_p
     group = target[-1] if (target is not None and n_e > 1) else None
