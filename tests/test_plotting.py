@@ -160,6 +160,13 @@ def test_two_evaders_are_distinguishable():
     a, b = ev.values()
     assert a.get_color() != b.get_color() and a.get_linestyle() != b.get_linestyle()
     plt.close(fig)
+    # each pursuer's distance is to the evader it chases; the engine's minimum to any evader
+    fig = pl.plot_distances(res, "pursuer_evader")
+    captions = [" ".join(t.get_text().split()) for t in fig.texts]  # wrapped lines joined
+    assert any("the evader it chases, centre to centre" in c for c in captions)
+    m, mt = res.minima[0, 1], res.minima_t[0, 1]
+    assert f"closest: {m:.3f} m at {mt:.2f} s (any pair)" in _labels(fig)
+    plt.close(fig)
 
 
 def _own_peak_kb() -> str:

@@ -761,7 +761,8 @@ def plot_distances(
         if radius is not None:
             refs.append((radius, "-.", "tab:purple", f"analytic equilibrium {radius:.3f} m"))
         refs.append((2 * body, ":", "tab:red", f"contact 2 r_body = {2 * body:g} m"))
-        what = "between each pursuer and the evader"
+        several = batch.n_robots - batch.n_pursuers > 1
+        what = "between each pursuer and " + ("the evader it chases" if several else "the evader")
     else:
         dik, robs = float(p[ROW.delta_ik]), float(p[ROW.r_obs])
         r_o = float(np.max(batch.obs_radius[b])) if batch.obs_pos.shape[1] else 0.0
@@ -840,6 +841,11 @@ def plot_distances(
             axes[1].indicate_inset_zoom(ins, edgecolor="0.5")
     col = {"pursuer_pursuer": 0, "pursuer_evader": 1, "nearest_obstacle": 2}[which]
     m, mt = float(result.minima[b, col]), float(result.minima_t[b, col])
+    # the engine's minimum is over every pair: with several evaders, also an evader the
+    # pursuer does not chase (then below every curve drawn)
+    closest_note = (
+        " (any pair)" if which == "pursuer_evader" and batch.n_robots - batch.n_pursuers > 1 else ""
+    )
     if math.isfinite(m) and math.isfinite(mt):  # the engine's minimum, over every sample T
         target = axes[1] if (two and which == "nearest_obstacle") else axes[0]
         if two and which != "nearest_obstacle" and transient is not None and mt > transient:
@@ -852,7 +858,7 @@ def plot_distances(
             ms=8,
             mew=1.5,
             zorder=6,
-            label=f"closest: {m:.3f} m at {mt:.2f} s",
+            label=f"closest: {m:.3f} m at {mt:.2f} s{closest_note}",
         )
         handles.append(h)
     fig.suptitle(title or which.replace("_", "-") + " distance")
