@@ -59,9 +59,9 @@ def _is_autopilot(result: Result, b: int) -> bool:
 
 
 def robot_label(result: Result, r: int, b: int = 0) -> str:
-    """Name of robot ``r`` in figures: ``"robot"`` in an autopilot test, else its name."""
-    if _is_autopilot(result, b) and result.batch.n_robots == 1:
-        return "robot"
+    """Name of robot ``r`` in figures: its name in the batch (``"pursuer 0"``, ...;
+    ``"robot"`` in an autopilot test, see :attr:`mesc.world.Scenario.robot_names`), the
+    same as in ``trajectory.nc`` and the replay."""
     return result.batch.names[r]
 
 
@@ -216,7 +216,8 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
     ax.set_ylabel(f"v_{axis} (m/s)")
     ax.grid(True, alpha=0.3)
     ax.set_xlim(t[0], t[-1])
-    ax.legend(fontsize=8, loc="upper left")
+    # "best": a fixed corner hides a plateau (the first one of Fig. 6, the one enlarged)
+    ax.legend(fontsize=8, loc="best")
     ax.set_title(f"Fig. {6 if axis == 'x' else 7}: robot velocity on the {axis}-axis (earth frame)")
     # inset: the end of the plateau with the largest command
     big = int(np.argmax(np.abs(cmd)))
@@ -236,8 +237,14 @@ def plot_velocity_tracking(result: Result, axis: str, robot: int = 0, b: int = 0
         ins.set_ylim(lo - 1.5 * gap, hi + 1.5 * gap)
         ins.grid(True, alpha=0.3)
         ins.set_xlabel("time (s)")
-        ins.set_title(f"enlarged plateau: {100 * (1 - cruise):.1f} % below the command", fontsize=9)
-        ax.indicate_inset_zoom(ins, edgecolor="0.5")
+        ins.set_title(
+            f"enlarged plateau (t = {t[a]:.0f}-{t[end - 1]:.0f} s):\n"
+            f"{100 * (1 - cruise):.1f} % below the command",
+            fontsize=9,
+        )
+        # the box only: connectors to the panel beside it would cross the main plot's data
+        (x0, x1), (y0, y1) = ins.get_xlim(), ins.get_ylim()
+        ax.indicate_inset((x0, y0, x1 - x0, y1 - y0), edgecolor="0.5")
     else:
         ins.set_visible(False)
     _caption(
@@ -754,7 +761,8 @@ def plot_distances(
         if radius is not None:
             refs.append((radius, "-.", "tab:purple", f"analytic equilibrium {radius:.3f} m"))
         refs.append((2 * body, ":", "tab:red", f"contact 2 r_body = {2 * body:g} m"))
-        what = "between each pursuer and the evader"
+        several = batch.n_robots - batch.n_pursuers > 1
+        what = "between each pursuer and " + ("the evader it chases" if several else "the evader")
     else:
         dik, robs = float(p[ROW.delta_ik]), float(p[ROW.r_obs])
         r_o = float(np.max(batch.obs_radius[b])) if batch.obs_pos.shape[1] else 0.0
@@ -833,6 +841,11 @@ def plot_distances(
             axes[1].indicate_inset_zoom(ins, edgecolor="0.5")
     col = {"pursuer_pursuer": 0, "pursuer_evader": 1, "nearest_obstacle": 2}[which]
     m, mt = float(result.minima[b, col]), float(result.minima_t[b, col])
+    # the engine's minimum is over every pair: with several evaders, also an evader the
+    # pursuer does not chase (then below every curve drawn)
+    closest_note = (
+        " (any pair)" if which == "pursuer_evader" and batch.n_robots - batch.n_pursuers > 1 else ""
+    )
     if math.isfinite(m) and math.isfinite(mt):  # the engine's minimum, over every sample T
         target = axes[1] if (two and which == "nearest_obstacle") else axes[0]
         if two and which != "nearest_obstacle" and transient is not None and mt > transient:
@@ -845,7 +858,7 @@ def plot_distances(
             ms=8,
             mew=1.5,
             zorder=6,
-            label=f"closest: {m:.3f} m at {mt:.2f} s",
+            label=f"closest: {m:.3f} m at {mt:.2f} s{closest_note}",
         )
         handles.append(h)
     fig.suptitle(title or which.replace("_", "-") + " distance")
