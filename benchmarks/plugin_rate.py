@@ -28,6 +28,7 @@ def main() -> None:
     ap.add_argument("--games", type=int, default=2000)
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--kinds", nargs="+", default=["mesc_pairwise", "khatib"])
     args = ap.parse_args()
     if "khatib" not in kinds():
         try:  # the example's sources on the path, not installed: register it here
@@ -36,7 +37,7 @@ def main() -> None:
             pass
         else:
             register_controller(mesc_khatib.KHATIB)
-    for kind in ("mesc_pairwise", "khatib"):
+    for kind in args.kinds:
         if kind not in kinds():
             print(f"{kind}: not installed, skipped")
             continue

@@ -214,7 +214,9 @@ def _zero_obstacle(x, y, ox, oy, d, radius, p):
 def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
     """A pairwise plug-in's controller stage (contract in :mod:`mesc.controllers`): the
     target term, then the neighbour and obstacle terms in index order (the loops of
-    :func:`mesc.esc.esc_gradient`, with the plug-in's terms in place of eq. (30)-(31))."""
+    :func:`mesc.esc.esc_gradient`, with the plug-in's terms in place of eq. (30)-(31)),
+    summed in the pursuers' command rows of ``S.ux``, ``S.uy`` (the evaders' rows, which
+    the feed-forward reads, are not written)."""
     nl = S.x.shape[1]
     n_o = S.ox.shape[0]
     P = W.P
@@ -225,7 +227,7 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
             vx, vy = earth_velocity(
                 S.th[i, ln], S.q3[i, ln], S.q4[i, ln], P[ROW.axle_offset, ln], full
             )
-            W.gx[i, ln], W.gy[i, ln] = TARGET(  # noqa: F821 - bound by specialise
+            S.ux[i, ln], S.uy[i, ln] = TARGET(  # noqa: F821 - bound by specialise
                 S.x[i, ln], S.y[i, ln], vx, vy, S.x[ti, ln], S.y[ti, ln], tvx, tvy,
                 W.dpe_ownd[i, ln], t, to_fixed_tuple(W.KP[:, ln], NK),  # noqa: F821
             )  # fmt: skip
@@ -244,18 +246,18 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
                     p = to_fixed_tuple(W.KP[:, ln], NK)  # noqa: F821
                     ax, ay = NEIGHBOUR(xi, yi, xj, yj, d, p)  # noqa: F821
                     bx, by = OBSTACLE(xi, yi, xj, yj, d, P[ROW.body_radius, ln], p)  # noqa: F821
-                    gx = W.gx[i, ln]
-                    gy = W.gy[i, ln]
-                    W.gx[i, ln] = gx + ax if pair else (gx + bx if other else gx)
-                    W.gy[i, ln] = gy + ay if pair else (gy + by if other else gy)
+                    gx = S.ux[i, ln]
+                    gy = S.uy[i, ln]
+                    S.ux[i, ln] = gx + ax if pair else (gx + bx if other else gx)
+                    S.uy[i, ln] = gy + ay if pair else (gy + by if other else gy)
         if OBSTACLES and n_o <= 63:  # noqa: F821
             # the obstacles in range, lane by lane, from the sensing stage's bit mask
             for ln in range(nl):
                 mk = W.mk[i, ln]
                 if mk == 0:
                     continue
-                gx = W.gx[i, ln]
-                gy = W.gy[i, ln]
+                gx = S.ux[i, ln]
+                gy = S.uy[i, ln]
                 for o in range(n_o):
                     if (mk >> o) & 1:
                         dx = S.x[i, ln] - S.ox[o, ln]
@@ -267,8 +269,8 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
                         )  # fmt: skip
                         gx = gx + bx
                         gy = gy + by
-                W.gx[i, ln] = gx
-                W.gy[i, ln] = gy
+                S.ux[i, ln] = gx
+                S.uy[i, ln] = gy
         elif OBSTACLES:  # noqa: F821
             for o in range(n_o):
                 for ln in range(nl):
@@ -280,11 +282,8 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
                             S.x[i, ln], S.y[i, ln], S.ox[o, ln], S.oy[o, ln], math.sqrt(d2),
                             W.orad[o, ln], to_fixed_tuple(W.KP[:, ln], NK),  # noqa: F821
                         )  # fmt: skip
-                        W.gx[i, ln] = W.gx[i, ln] + bx
-                        W.gy[i, ln] = W.gy[i, ln] + by
-        for ln in range(nl):
-            S.ux[i, ln] = W.gx[i, ln]
-            S.uy[i, ln] = W.gy[i, ln]
+                        S.ux[i, ln] = S.ux[i, ln] + bx
+                        S.uy[i, ln] = S.uy[i, ln] + by
 
 
 def pairwise_controller(
