@@ -115,6 +115,9 @@ def test_game_figures_of_a_game_and_of_the_autopilot_test(c1):
     assert not any("evader" in lab for lab in labels)
     assert "robot v_x" in labels and "0.985 x command (cruise)" in labels
     assert any("0.985" in t.get_text() for t in figs["velocity_x"].texts)
+    # Fig. 5's legend sits outside the axes: inside, it covered part of the closed path
+    path = figs["path_vs_waypoint"]
+    assert path.axes[0].get_legend() is None and len(path.legends) == 1
     for f in figs.values():
         plt.close(f)
 
@@ -289,3 +292,44 @@ def test_animate_game_writes_mp4_where_ffmpeg_is_installed(tmp_path):
     path = pl.animate_game(res, tmp_path / "a.mp4", seconds_per_frame=0.5, size=(201, 160))
     head = path.read_bytes()[:12]
     assert path.stat().st_size > 1000 and head[4:8] == b"ftyp"
+
+
+def test_obstacle_labels_sit_under_their_disc_and_moving_ones_say_when(c1):
+    fig = pl.plot_trajectories(c1, title="C1")
+    zoom = fig.axes[1]
+    tags = [a for a in zoom.texts if a.get_text().startswith("#")]
+    assert tags
+    for a in tags:  # centred under the disc, not beside it on a neighbour or a marker
+        k = int(a.get_text()[1:])
+        x, y = a.xy
+        assert a.get_ha() == "center" and a.get_va() == "top"
+        assert (x, y) == pytest.approx(
+            (c1.batch.obs_pos[0, k, 0], c1.batch.obs_pos[0, k, 1] - c1.batch.obs_radius[0, k])
+        )
+    plt.close(fig)
+    sc = mesc.load_scenario("examples/moving_obstacles.toml")
+    res = mesc.simulate(sc.replace(simulation=sc.simulation.replace(duration=45.0)))
+    fig = pl.plot_trajectories(res)
+    labels = _labels(fig)
+    assert any(lab.startswith("obstacle at t = 0 (radius") for lab in labels)
+    assert "obstacle path" in labels
+    ghosts = [a.get_text() for a in fig.axes[1].texts if a.get_text().endswith("closest approach")]
+    assert ghosts and all(g.startswith("#") for g in ghosts)
+    plt.close(fig)
+
+
+def test_ensemble_band_figure_has_a_caption_and_labels_the_paper_minimum():
+    from mesc.ensemble import EnsembleSpec, run_ensemble
+    from mesc.ensemble_plots import plot_ensemble_bands
+    from mesc.experiments import ExperimentSettings, scenario_c
+
+    sc = scenario_c(1, ExperimentSettings(duration_c=8.0))
+    ens = run_ensemble(sc, EnsembleSpec(runs=2), record_every=40)
+    nominal = mesc.simulate(sc, record_every=40)
+    paper = {"min_pursuer_pursuer_m": 2.071, "min_pursuer_pursuer_t_s": 30.77}
+    fig = plot_ensemble_bands(nominal, ens, paper, title="x")
+    captions = [" ".join(t.get_text().split()) for t in fig.texts]
+    assert any("centre to centre" in c and "2 games" in c for c in captions)
+    assert "paper's minimum: 2.071 m at 30.77 s" in _labels(fig)
+    assert fig.axes[-1].get_xlabel() == "time (s)"
+    plt.close(fig)

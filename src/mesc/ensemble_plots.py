@@ -6,6 +6,7 @@ never shows it.
 
 from __future__ import annotations
 
+import textwrap
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -83,6 +84,7 @@ def plot_ensemble_bands(
     nom = closest_distances(nominal, 0)
     t = ensemble.t
     fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    cut = False
     for k, (ax, (key, label)) in enumerate(zip(axes, _PANELS, strict=True)):
         c = curves[:, :, k]
         if not np.all(np.isfinite(c)):
@@ -99,14 +101,33 @@ def plot_ensemble_bands(
         if paper.get(key) is not None:
             tp = paper.get(key[: -len("_m")] + "_t_s")
             ax.axhline(paper[key], color="tab:red", lw=0.8, ls=":")
-            if tp is not None:
-                ax.plot([tp], [paper[key]], "o", color="tab:red", ms=6, label="paper's minimum")
+            at = "" if tp is None else f" at {tp:g} s"
+            ax.plot(
+                [] if tp is None else [tp],
+                [] if tp is None else [paper[key]],
+                "o",
+                ls=":",
+                lw=0.8,
+                color="tab:red",
+                ms=6,
+                label=f"paper's minimum: {paper[key]:g} m{at}",
+            )
         ax.set_ylabel(label)
-        ax.set_ylim(0.0, min(float(np.nanmax(hi)), 20.0) * 1.05)
+        top = float(np.nanmax(hi))
+        cut = cut or top > 20.0
+        ax.set_ylim(0.0, min(top, 20.0) * 1.05)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("t (s)")
+    axes[-1].set_xlabel("time (s)")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    n = ensemble.batch.size
+    text = (
+        "At each recorded sample, the closest pair of each kind, centre to centre (m): bands over "
+        f"{n} games with jittered pursuer starts, dashed the nominal game; red dot and dotted line: "
+        "the paper's minimum, its time and level" + ("; y axes cut at 21 m." if cut else ".")
+    )
+    lines = textwrap.wrap(text, 120)
+    fig.text(0.5, 0.008, "\n".join(lines), ha="center", va="bottom", fontsize=8.5, style="italic", color="0.25")  # fmt: skip
+    fig.tight_layout(rect=(0, (0.16 * len(lines) + 0.1) / fig.get_figheight(), 1, 1))
     return fig

@@ -161,13 +161,14 @@ def plot_path_vs_waypoint(result: Result, robot: int = 0, b: int = 0) -> Figure:
         [],
         [],
         " ",
-        label=f"spurs: waypoint jumps {kwt:g} x the new command ahead",
+        label=f"spurs: waypoint jumps {kwt:g} s x the new command ahead",
     )
     _frame(ax, np.concatenate([pos, wp]))
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    # above the axes: inside, any corner covers part of the closed path (rows 8-9)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside upper center", ncols=3, fontsize=8)
     ax.set_title("Fig. 5: modified BC with a moving-point waypoint")
     _caption(
         fig,
@@ -280,8 +281,19 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
 
     radii = np.unique(np.round(batch.obs_radius[b], 6))
     rtxt = ", ".join(f"{r:g}" for r in radii)
+    moves = result.obstacles[b]
+    moving = bool(len(moves) and np.any(moves != moves[:1]))
+    where = " at t = 0" if moving else ""
     handles.append(
-        Line2D([], [], ls="", marker="o", ms=8, color="0.35", label=f"obstacle (radius {rtxt} m)")
+        Line2D(
+            [],
+            [],
+            ls="",
+            marker="o",
+            ms=8,
+            color="0.35",
+            label=f"obstacle{where} (radius {rtxt} m)",
+        )
     )
     if with_ranges:
         handles.append(
@@ -290,8 +302,7 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
         handles.append(
             Line2D([], [], ls=":", lw=1.0, color="0.1", label=f"detection r_obs = {robs:g} m")
         )
-    moves = result.obstacles[b]
-    if len(moves) and np.any(moves != moves[:1]):
+    if moving:
         handles.append(Line2D([], [], color="0.5", lw=0.8, label="obstacle path"))
     return handles
 
@@ -483,12 +494,26 @@ def plot_trajectories(
         for k in range(batch.obs_pos.shape[1]):  # index labels (the order of the scenario file)
             xy = batch.obs_pos[b, k]
             r_k = float(batch.obs_radius[b, k])
-            az.annotate(f"#{k}", xy + r_k * 0.75, fontsize=7, color="0.3", annotation_clip=True)
+            az.annotate(
+                f"#{k}",
+                (xy[0], xy[1] - r_k),
+                xytext=(0, -2),
+                textcoords="offset points",
+                ha="center",
+                va="top",
+                fontsize=7,
+                color="0.3",
+                annotation_clip=True,
+            )
         moved = np.linalg.norm(near_at - batch.obs_pos[b, near], axis=1) > 1e-6
         for k, xy in zip(near[moved], near_at[moved], strict=True):
             az.add_patch(plt.Circle(xy, batch.obs_radius[b, k], color="0.35", alpha=0.35, ls="--"))
             az.annotate(
-                "closest approach", xy, xytext=(6, -10), textcoords="offset points", fontsize=7
+                f"#{k} closest approach",
+                xy,
+                xytext=(6, -10),
+                textcoords="offset points",
+                fontsize=7,
             )
         dik = float(batch.params[b, ROW.delta_ik])
         box = np.concatenate([near_at - dik - 2, near_at + dik + 2]) if near_at.size else c
@@ -500,7 +525,7 @@ def plot_trajectories(
         )
         az.grid(True, alpha=0.3)
         az.set_xlabel("x (m)")
-        note = "; right: enlarged view where the obstacle term acts"
+        note = "; right: enlarged view where the obstacle term acts (#k: obstacle index in the scenario file)"
     elif detail == "formation":
         ev = n_p
         settle = result.t >= 0.9 * result.t[-1]
@@ -753,8 +778,6 @@ def plot_distances(
             refs.append((side, "-.", "tab:purple", f"analytic equilibrium {side:.3f} m"))
         refs.append((2 * body, ":", "tab:red", f"contact 2 r_body = {2 * body:g} m"))
         what = "between pursuers"
-        if "curves" not in data:
-            what += " (each pursuer to its nearest fellow)"
     elif which == "pursuer_evader":
         ref = float(p[ROW.delta_it]) if reference is None else reference
         refs.append((ref, "--", "k", f"desired δ_it = {ref:g} m"))
@@ -771,7 +794,7 @@ def plot_distances(
         refs.append(
             (r_o + body, ":", "tab:red", f"contact: obstacle radius + r_body = {r_o + body:g} m")
         )
-        what = "from each pursuer to the nearest obstacle's centre"
+        what = "from each pursuer to the nearest obstacle"
     t = data["t"]
     long_run = t.size and t[-1] > 400.0
     if transient is None and long_run and which != "nearest_obstacle":
@@ -858,6 +881,7 @@ def plot_distances(
             ms=8,
             mew=1.5,
             zorder=6,
+            clip_on=False,
             label=f"closest: {m:.3f} m at {mt:.2f} s{closest_note}",
         )
         handles.append(h)

@@ -194,8 +194,8 @@ FIGURE_NOTES = {
     "d_C": "Fig. {n}d: each pursuer's distance to the nearest obstacle centre over the whole run "
     "(left) and enlarged around the closest approaches (right, the paper's enlarged view), against "
     "δ_ik, r_obs and contact (obstacle radius + body radius).",
-    "e_C": "Fig. {n}e (not in the paper): the three minimum distances over the ensemble of "
-    "jittered starts (median and 10-90 % band) with the nominal game and the paper's minima "
+    "e_C": "Fig. {n}e (not in the paper): the three minimum distances (centre to centre) over the "
+    "ensemble of jittered starts (median, 10-90 % band and range) with the nominal game and the paper's minima "
     "marked: how far the paper's single run can be trusted where the game is chaotic.",
 }
 
