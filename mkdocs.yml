@@ -7,6 +7,7 @@ strict: true
 nav:
   - Scenarios: scenarios.md
   - Monte Carlo: montecarlo.md
+  - Robustness: robustness.md
   - Extensions: extensions.md
   - Environments: envs.md
   - Interpretation: interpretation.md

@@ -24,13 +24,31 @@ def wide_vector_features() -> str | None:
     return features.flatten() + ",-prefer-256-bit"
 
 
-def _games(games: int, steps: int, controller: str = "modified"):
+def every_imperfection(dt: float) -> dict:
+    """The ``[sensing]``, ``[actuation]`` and ``[disturbance]`` tables of ``mesc bench
+    --imperfections``: every imperfection on at once (:mod:`mesc.imperfections`), at levels
+    where the game still plays (5 cm position noise, two samples of delay, 5 % dropout, a
+    10 N m torque limit, a 3 m/s top speed, a 5 N correlated force), ``dt`` the sample time."""
+    from .params import ActuationParams, DisturbanceParams, SensingParams
+
+    return {
+        "sensing": SensingParams(
+            position_noise=0.05, velocity_noise=0.05, bias=0.02, delay=2 * dt, dropout=0.05
+        ),
+        "actuation": ActuationParams(torque_limit=10.0, wheel_speed_limit=30.0, torque_noise=0.5),
+        "disturbance": DisturbanceParams(force_noise=5.0, force_correlation=0.5),
+    }
+
+
+def _games(games: int, steps: int, controller: str = "modified", imperfect: bool = False):
     from .scenario_file import shipped
     from .world import Batch
 
     base = shipped("PEG_random")
     sim = base.simulation.replace(duration=steps * base.simulation.dt, record_every=0)
     base = base.replace(simulation=sim, controller=base.controller.replace(kind=controller))
+    if imperfect:
+        base = base.replace(**every_imperfection(base.simulation.dt))
     return Batch.from_scenarios([base.realize(i) for i in range(games)])
 
 
@@ -109,13 +127,16 @@ def run_bench(
     repeats: int = 3,
     wide: bool = False,
     controller: str = "modified",
+    imperfections: bool = False,
 ) -> dict:
     """Measure the engines; return rates (scenario-steps/s), ratio and settings.
 
     The driver in blocks of up to 64 games is what ``simulate`` and sweeps use; a block of
     one is what a single (recorded) game runs.  ``controller``: the controller kind of the
     games (any registered kind).  With ``wide`` the blocks are also measured with 512-bit
-    vectors (:func:`wide_lane_rate`)."""
+    vectors (:func:`wide_lane_rate`).  With ``imperfections`` the same games are also run
+    with every imperfection on (:func:`every_imperfection`), interleaved with the plain
+    ones, and their rate and slowdown reported."""
     import numba
 
     from .engine import simulate
@@ -130,6 +151,16 @@ def run_bench(
     warm = time.perf_counter() - t0
 
     engine_rate = _best_rate(batch, steps, repeats, None)
+    imperfect_rate = None
+    if imperfections:
+        noisy = _games(games, steps, controller, imperfect=True)
+        simulate(noisy, check=False)  # compile or load, warm up
+        # alternate the two so that a change of machine load hits both
+        for _ in range(repeats):
+            r_on = _best_rate(noisy, steps, 1, None)
+            r_off = _best_rate(batch, steps, 1, None)
+            imperfect_rate = max(imperfect_rate or 0.0, r_on)
+            engine_rate = max(engine_rate, r_off)
     per_game_rate = _best_rate(batch, steps, repeats, 1)
     ref_game = base.realize(0).replace(
         simulation=base.simulation.replace(duration=reference_steps * dt)
@@ -149,6 +180,8 @@ def run_bench(
         "wide_requested": wide,
         "numba_cpu_features": os.environ.get("NUMBA_CPU_FEATURES"),
         "engine_scenario_steps_per_s": engine_rate,
+        "imperfect_scenario_steps_per_s": imperfect_rate,
+        "imperfect_slowdown": engine_rate / imperfect_rate if imperfect_rate else None,
         "per_game_scenario_steps_per_s": per_game_rate,
         "reference_scenario_steps_per_s": ref_rate,
         "ratio": engine_rate / ref_rate,
@@ -174,6 +207,17 @@ def format_bench(r: dict) -> str:
             f"| plain-Python loop (mesc.reference) | {r['reference_scenario_steps_per_s'] / 1e3:.2f} k | 1 game x {r['reference_steps']} steps |",
             f"| ratio (blocks of 64 / plain Python) | {r['ratio']:.0f}x | same process, same run |",
             *_wide_rows(r),
+            *(
+                [
+                    f"| compiled driver, blocks of up to 64, every imperfection on "
+                    f"(mesc.bench.every_imperfection) | "
+                    f"{r['imperfect_scenario_steps_per_s'] / 1e6:.2f} M | the same games |",
+                    f"| slowdown (imperfections off / on) | {r['imperfect_slowdown']:.2f}x | "
+                    "same process, same run, interleaved |",
+                ]
+                if r.get("imperfect_scenario_steps_per_s")
+                else []
+            ),
             f"first call (compile or cache load, plus one run): {r['first_call_s']:.1f} s",
             *(
                 ["NUMBA_CPU_FEATURES is set in this process: every row was measured with it"]

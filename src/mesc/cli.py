@@ -195,6 +195,12 @@ def _build() -> argparse.ArgumentParser:
         metavar="KIND",
         help="controller kind of the games (any registered kind; default: modified)",
     )
+    be.add_argument(
+        "--imperfections",
+        action="store_true",
+        help="also run the games with every imperfection on (sensing noise, delay, dropout, "
+        "actuator limits and noise, disturbance force) and report the slowdown",
+    )
     return parser
 
 
@@ -382,6 +388,7 @@ def _bench(args: argparse.Namespace) -> int:
                 reference_steps=args.reference_steps,
                 wide=args.wide_vectors,
                 controller=_kind(args.controller),
+                imperfections=args.imperfections,
             )
         )
     )

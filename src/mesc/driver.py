@@ -7,8 +7,13 @@ The stages are :mod:`mesc.stages`; the wiring of one sample is :func:`_advance` 
 :func:`_observe`, in the order of the paper's Fig. 4::
 
     observe(k):   allocate -> move obstacles -> sense -> metrics
-    advance(k):   evaders -> limit -> CONTROLLER -> limit -> autopilot -> record
-                  -> plant -> check, then observe(k + 1)
+    advance(k):   evaders -> limit -> measure -> CONTROLLER -> unmeasure -> limit
+                  -> autopilot -> actuate -> record -> disturb -> plant -> wheel limit
+                  -> check, then observe(k + 1)
+
+``measure``/``unmeasure``, ``actuate``, ``disturb`` and the wheel limit are the
+imperfections (:mod:`mesc.imperfections`); each returns at once where no game of the block
+has one.
 
 ``CONTROLLER`` is the registered kind's stage (:mod:`mesc.controllers`) and ``MOTION`` the
 dispatch over the registered motion strategies (:func:`mesc.evaders.motion_dispatch`); both
@@ -31,6 +36,7 @@ from .controllers import get_controller
 from .errors import ParameterError
 from .esc import esc_gradient
 from .evaders import motion_dispatch
+from .imperfections import FLAG_POSITION, actuate, disturb, limit_wheels, measure, unmeasure
 from .params import ROW
 from .stages import (
     Games,
@@ -86,13 +92,20 @@ def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold):
         if not hold:
             evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
             limit_commands(S, W, n_p, n_r)
-            CONTROLLER(S, W, n_p, n_e, k, t, full, measured)  # noqa: F821
+            fm = measure(S, W, n_p, n_e, k, full, measured)
+            if W.imp[FLAG_POSITION]:
+                sense(S, W, n_p, n_e)  # what the controller senses, from the measurements
+            CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+            unmeasure(S, W)
             limit_commands(S, W, 0, n_p)
         autopilot(S, W, full)
+        actuate(S, W, k)
         record(S, W, rec, k)
         if last:
             break
+        disturb(S, W, k)
         integrate(S, W, full, euler)
+        limit_wheels(S, W, full)
         live = check_commit(S, W, full, k)
         k += 1
         S.k[0] = k
@@ -132,7 +145,11 @@ def _commands(S, W, G, n_p, n_e, full, measured, raw):
             raw[e, 0, ln] = S.ux[n_p + e, ln]
             raw[e, 1, ln] = S.uy[n_p + e, ln]
     limit_commands(S, W, n_p, n_r)
-    CONTROLLER(S, W, n_p, n_e, k, t, full, measured)  # noqa: F821
+    fm = measure(S, W, n_p, n_e, k, full, measured)
+    if W.imp[FLAG_POSITION]:
+        sense(S, W, n_p, n_e)
+    CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+    unmeasure(S, W)
 
 
 @jit

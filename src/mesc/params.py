@@ -337,6 +337,111 @@ class SimulationParams(_Params):
         return int(round(self.duration / self.dt))
 
 
+@dataclass(frozen=True)
+class SensingParams(_Params):
+    """What the pursuers' controller sees of others: the ``[sensing]`` table.
+
+    Every robot's and obstacle's position (and the target velocity of eq. (29)) reaches the
+    controllers through a shared measurement, ``x(k - d) + b + sigma n(k)``, with dropouts
+    holding the last measurement received (:mod:`mesc.imperfections`; docs/robustness.md).
+    The plant, the autopilot and the online metrics keep the true state.  All zero: the
+    paper's perfect, instantaneous knowledge (bit for bit).
+
+    Attributes
+    ----------
+    position_noise : float
+        Standard deviation of the white noise on each measured position, per axis, per
+        sample (m).
+    velocity_noise : float
+        Standard deviation of the white noise on the measured target velocity (the
+        feed-forward ``x_t-dot`` of eq. (29)), per axis, per sample (m/s).
+    bias : float
+        Standard deviation of each robot's constant position offset, per axis, drawn once
+        per game (m).
+    delay : float
+        Age of every measurement (s), a multiple of ``simulation.dt``; before ``t = delay``
+        the controllers see the positions at ``t = 0``.
+    dropout : float
+        Probability that a robot's or obstacle's measurement is missing at a sample (the
+        last one received is held), in ``[0, 1]``.
+    """
+
+    position_noise: float = 0.0
+    velocity_noise: float = 0.0
+    bias: float = 0.0
+    delay: float = 0.0
+    dropout: float = 0.0
+
+    def __post_init__(self) -> None:
+        from .errors import ParameterError
+
+        for name, unit in (
+            ("position_noise", "m"),
+            ("velocity_noise", "m/s"),
+            ("bias", "m"),
+            ("delay", "s"),
+        ):
+            v.non_negative(f"sensing.{name}", getattr(self, name))
+            v.at_most(f"sensing.{name}", getattr(self, name), 1e6, unit)
+        v.non_negative("sensing.dropout", self.dropout)
+        if self.dropout > 1.0:
+            raise ParameterError(
+                f"`sensing.dropout` must be a probability in [0, 1], got {self.dropout!r}"
+            )
+
+
+@dataclass(frozen=True)
+class ActuationParams(_Params):
+    """The motors: the ``[actuation]`` table (:mod:`mesc.imperfections`).
+
+    Attributes
+    ----------
+    torque_limit : float
+        Saturation of each wheel's torque (N m); ``inf``: none.
+    wheel_speed_limit : float
+        Each wheel's largest angular speed (rad/s): the robot's true speed limit (its top
+        speed ``wheel_radius * wheel_speed_limit`` m/s), unlike ``robot.speed_limit``, which
+        caps the command; ``inf``: none.
+    torque_noise : float
+        Standard deviation of the white noise on each wheel's torque, per sample (N m).
+    """
+
+    torque_limit: float = math.inf
+    wheel_speed_limit: float = math.inf
+    torque_noise: float = 0.0
+
+    def __post_init__(self) -> None:
+        v.positive_or_inf("actuation.torque_limit", self.torque_limit)
+        v.positive_or_inf("actuation.wheel_speed_limit", self.wheel_speed_limit)
+        v.non_negative("actuation.torque_noise", self.torque_noise)
+        v.at_most("actuation.torque_limit", self.torque_limit, 1e9, "N m")
+        v.at_most("actuation.wheel_speed_limit", self.wheel_speed_limit, 1e9, "rad/s")
+        v.at_most("actuation.torque_noise", self.torque_noise, 1e9, "N m")
+
+
+@dataclass(frozen=True)
+class DisturbanceParams(_Params):
+    """A random force on every robot: the ``[disturbance]`` table (:mod:`mesc.imperfections`).
+
+    Attributes
+    ----------
+    force_noise : float
+        Standard deviation of the force, per axis of the earth frame (N).
+    force_correlation : float
+        Time constant ``tau`` of its first-order (Ornstein-Uhlenbeck) filter (s): the
+        force's autocorrelation is ``exp(-|lag| / tau)``; 0: white (a new force every sample).
+    """
+
+    force_noise: float = 0.0
+    force_correlation: float = 0.0
+
+    def __post_init__(self) -> None:
+        v.non_negative("disturbance.force_noise", self.force_noise)
+        v.non_negative("disturbance.force_correlation", self.force_correlation)
+        v.at_most("disturbance.force_noise", self.force_noise, 1e9, "N")
+        v.at_most("disturbance.force_correlation", self.force_correlation, 1e9, "s")
+
+
 # ---------------------------------------------------------------- packed rows
 
 
@@ -356,12 +461,19 @@ _DERIVED = (
     "contact2",  # squared contact distance of two robots, (2 body_radius)^2
     "alloc_balanced",  # 1 for the balanced allocation rule (mesc.allocation), else 0
     "alloc_period",  # its re-allocation period (s)
+    "delay_samples",  # sensing.delay / dt, rounded (samples)
+    "force_decay",  # exp(-dt / force_correlation), the OU filter's pole (0: white)
+    "force_gain",  # force_noise sqrt(1 - force_decay^2)
+    "noise_seed",  # the game's seed (mesc.imperfections: the counter-based generator)
 )
 ROW_NAMES = (
     *_float_fields(RobotParams),
     *_float_fields(AutopilotParams),
     *(n for n in _float_fields(EscParams)),
     *_float_fields(SimulationParams),
+    *_float_fields(SensingParams),
+    *_float_fields(ActuationParams),
+    *_float_fields(DisturbanceParams),
     *_DERIVED,
 )
 #: Row index of every packed parameter, by name (compile-time constants in the kernels).
@@ -379,14 +491,23 @@ def pack(
     ignores_range: bool = False,
     balanced: bool = False,
     alloc_period: float = math.inf,
+    sensing: SensingParams | None = None,
+    actuation: ActuationParams | None = None,
+    disturbance: DisturbanceParams | None = None,
+    seed: int = 0,
 ) -> np.ndarray:
     """One game's parameter column, shape ``(N_ROWS,)`` (see :data:`ROW`).
 
     ``ignores_range``: the kind ignores ``d_range`` (the standard ESC), stored as an
     infinite squared range.  ``balanced``, ``alloc_period``: the allocation rule.
+    ``sensing``, ``actuation``, ``disturbance``: the imperfections (None: all off);
+    ``seed``: the game's seed, which keys their random numbers.
     """
+    sensing = SensingParams() if sensing is None else sensing
+    actuation = ActuationParams() if actuation is None else actuation
+    disturbance = DisturbanceParams() if disturbance is None else disturbance
     p = np.empty(N_ROWS)
-    for obj in (robot, autopilot, esc, sim):
+    for obj in (robot, autopilot, esc, sim, sensing, actuation, disturbance):
         for name in _float_fields(type(obj)):
             p[getattr(ROW, name)] = getattr(obj, name)
     m, a = robot.mass, robot.axle_offset
@@ -400,6 +521,12 @@ def pack(
     p[ROW.contact2] = 4.0 * robot.body_radius**2
     p[ROW.alloc_balanced] = 1.0 if balanced else 0.0
     p[ROW.alloc_period] = alloc_period
+    p[ROW.delay_samples] = float(round(sensing.delay / sim.dt))
+    tau = disturbance.force_correlation
+    decay = math.exp(-sim.dt / tau) if tau > 0.0 else 0.0
+    p[ROW.force_decay] = decay
+    p[ROW.force_gain] = disturbance.force_noise * math.sqrt(1.0 - decay * decay)
+    p[ROW.noise_seed] = float(seed)
     return p
 
 
@@ -411,6 +538,9 @@ def unpack(p: np.ndarray, kind: str = "modified", options: Any = None) -> dict[s
         ("robot", RobotParams),
         ("autopilot", AutopilotParams),
         ("simulation", SimulationParams),
+        ("sensing", SensingParams),
+        ("actuation", ActuationParams),
+        ("disturbance", DisturbanceParams),
     ):
         values: dict[str, Any] = {n: float(p[getattr(ROW, n)]) for n in _float_fields(cls)}
         out[key] = cls(**values)

@@ -19,7 +19,15 @@ from typing import Any
 
 from .allocation import Allocation
 from .errors import MescError, ScenarioError
-from .params import AutopilotParams, EscParams, RobotParams, SimulationParams
+from .params import (
+    ActuationParams,
+    AutopilotParams,
+    DisturbanceParams,
+    EscParams,
+    RobotParams,
+    SensingParams,
+    SimulationParams,
+)
 from .world import Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule
 
 _TOP = {
@@ -35,6 +43,9 @@ _TOP = {
     "random",
     "sweep",
     "allocation",
+    "sensing",
+    "actuation",
+    "disturbance",
 }
 _SIM = {f.name for f in fields(SimulationParams)} | {"seed"}
 _ROBOT = {f.name for f in fields(RobotParams)}
@@ -45,6 +56,12 @@ _EVADER = {"position", "heading", "speed", "velocity", "schedule"}  # + the stra
 _OBSTACLE = {"position", "radius", "velocity", "schedule"}
 _RANDOM = {f.name for f in fields(RandomSpec)}
 _ALLOCATION = {"rule", "period"}
+#: The imperfection tables (mesc.imperfections): name -> (dataclass, fields that may be inf).
+IMPERFECTIONS: dict[str, tuple[type, frozenset[str]]] = {
+    "sensing": (SensingParams, frozenset()),
+    "actuation": (ActuationParams, frozenset({"torque_limit", "wheel_speed_limit"})),
+    "disturbance": (DisturbanceParams, frozenset()),
+}
 
 
 class _Ctx:
@@ -412,11 +429,15 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
     period = ctx.number(
         al_t.get("period", math.inf), "allocation.period", positive=True, allow_inf=True
     )
+    imperfect: dict[str, Any] = {}
+    for section, (cls, inf_ok) in IMPERFECTIONS.items():
+        table = ctx.keys(doc.get(section, {}), {f.name for f in fields(cls)}, section)
+        imperfect[section] = _params(ctx, cls, table, section, inf_ok)
     try:
         sc = Scenario(
             tuple(pursuers), tuple(evaders), tuple(obstacles), robot, autopilot, esc, sim,
             name=name, kind=kind, seed=seed, random=random, description=description,
-            allocation=Allocation(rule, period),
+            allocation=Allocation(rule, period), **imperfect,
         )  # fmt: skip
         sc.realize()  # the file's own draw must succeed (and pass the overlap checks)
     except MescError as exc:
@@ -580,6 +601,9 @@ def to_document(sc: Scenario) -> dict:
         ]
     if sc.allocation != Allocation():
         doc["allocation"] = {"rule": sc.allocation.rule, "period": sc.allocation.period}
+    for section, (cls, _) in IMPERFECTIONS.items():
+        if getattr(sc, section) != cls():  # all off: no table (as before they existed)
+            doc[section] = getattr(sc, section).to_dict()
     if sc.random is not None:
         r = sc.random
         rt: dict[str, Any] = {

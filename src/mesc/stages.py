@@ -16,13 +16,21 @@ move           obstacles along their motions                :func:`move_obstacle
 sense          distances, sensing masks (d_range, r_obs)    :func:`sense`
 metrics        online minima, contacts, encirclement        :func:`update_metrics`
 evaders        evader commands (schedule or strategy)       :func:`evader_commands`
+measure        what the controller sees (imperfect sensing) :func:`mesc.imperfections.measure`
 controller     pursuer commands (the registered kind)       ``ControllerKind.stage``
+unmeasure      the true positions back                      :func:`mesc.imperfections.unmeasure`
 limit          speed limit on every command                 :func:`limit_commands`
 autopilot      torques, eq. (12)-(20) and (9)               :func:`autopilot`
+actuate        torque noise and saturation                  :func:`mesc.imperfections.actuate`
 record         trajectory samples (when asked)              :func:`record`
+disturb        random force on every robot                  :func:`mesc.imperfections.disturb`
 plant          RK4 (or Euler) over ``[t_k, t_k + T]``       :func:`integrate`
+wheel limit    the wheels' true speed limit                 :func:`mesc.imperfections.limit_wheels`
 check          blow-up test, commit                         :func:`check_commit`
 =============  ===========================================  ============================
+
+The imperfection stages (:mod:`mesc.imperfections`) return at once where no game of the
+block has an imperfection of their kind.
 
 The first four form the *observation* of a sample (:func:`mesc.driver` runs them at t = 0
 and after every step); the rest advance it.  Block data:
@@ -50,6 +58,7 @@ from ._jit import jit, kernel
 from ._trig import sincos
 from .allocation import allocate_balanced, workspace
 from .autopilot import autopilot_torque_cs
+from .imperfections import FLAG_DISTURBANCE, FLAG_POSITION, block_flags, delay_depth, draw_bias
 from .integrate import SERIES_LIMIT, euler_step, rk4_step_cs, rk4_step_series
 from .params import ROW
 from .robot import earth_velocity, wheel_force
@@ -98,6 +107,12 @@ BlockState = namedtuple(
         "fail_robot", "fail_t", "t_end",  # (nl,) blow-up robot, its time, last good time
         "next_alloc",  # (nl,) time of the next balanced allocation
         "k",  # (2,) int, the sample the block is at, and its live lanes
+        # imperfections (mesc.imperfections), at the end
+        "bufx", "bufy",  # (D, R + K, nl) true positions of the last D samples (ring)
+        "hx", "hy",  # (R + K, nl) the last position measurement received
+        "bufvx", "bufvy",  # (D, E, nl) true target velocities of the last D samples
+        "hvx", "hvy",  # (E, nl) the last target-velocity measurement received
+        "fx", "fy",  # (R, nl) the random force on each robot (N, earth frame)
     ],
 )  # fmt: skip
 
@@ -128,6 +143,12 @@ BlockWork = namedtuple(
         "fb",  # (nl,) int, first robot that failed the check
         "pos2", "grp1",  # (R, 2), (P,) scratch of the allocation
         "alloc",  # mesc.allocation.AllocWork, the assignment's scratch
+        # imperfections (mesc.imperfections), at the end
+        "imp",  # (4,) bool, some lane has imperfections of each kind (FLAG_*)
+        "bx", "by",  # (R, nl) each robot's position bias
+        "sx", "sy", "sox", "soy",  # (R, nl), (K, nl) true positions while measured ones rule
+        "mvx", "mvy",  # (E, nl) the measured target velocities
+        "fd", "gd",  # (R, nl) generalised force of the disturbance (N, N m)
     ],
 )  # fmt: skip
 
@@ -250,6 +271,13 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
             for s in range(G.sched_n[b, m]):
                 still &= (G.sched_v[b, m, s, 0] == 0.0) & (G.sched_v[b, m, s, 1] == 0.0)
             moving[0] |= not still
+    imp = np.zeros(4, dtype=np.bool_)
+    block_flags(P, imp)
+    depth = delay_depth(P)
+    bx = np.zeros((n_r, nl))
+    by = np.zeros((n_r, nl))
+    if imp[FLAG_POSITION]:
+        draw_bias(P, bx, by)
     enc = np.empty((4, nl))
     for ln in range(nl):
         enc[0, ln], enc[1, ln], enc[2, ln], enc[3, ln] = encircle_bands(
@@ -265,6 +293,10 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
         np.full(nl, -1.0), np.full((n_e, nl), -1.0), np.ones(nl, dtype=np.bool_),
         np.full(nl, -1, dtype=np.int64), np.full(nl, np.nan), np.zeros(nl), np.zeros(nl),
         np.array([0, nl], dtype=np.int64),
+        np.zeros((depth, n_r + n_o, nl)), np.zeros((depth, n_r + n_o, nl)),
+        np.zeros((n_r + n_o, nl)), np.zeros((n_r + n_o, nl)),
+        np.zeros((depth, n_e, nl)), np.zeros((depth, n_e, nl)),
+        np.zeros((n_e, nl)), np.zeros((n_e, nl)), np.zeros((n_r, nl)), np.zeros((n_r, nl)),
     )  # fmt: skip
     # every array a loop writes is an allocation of its own: rows of one array written in
     # the same loop look possibly overlapping to the compiler, which then does not vectorise
@@ -280,6 +312,9 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
         np.empty(nl, dtype=np.bool_), np.empty(nl, dtype=np.bool_), np.empty(nl, dtype=np.int64),
         np.empty(nl), np.empty(nl, dtype=np.int64), np.empty((n_r, 2)), np.empty(n_p, dtype=np.int64),
         workspace(n_p, n_e),
+        imp, bx, by, np.zeros((n_r, nl)), np.zeros((n_r, nl)), np.zeros((n_o, nl)),
+        np.zeros((n_o, nl)), np.zeros((n_e, nl)), np.zeros((n_e, nl)), np.zeros((n_r, nl)),
+        np.zeros((n_r, nl)),
     )  # fmt: skip
     return S, W
 
@@ -555,9 +590,14 @@ def evader_commands(S, W, G, MOTION, n_p, n_e, t):
 @kernel
 def target_feedforward(S, W, i, ln, measured, full, n_e=2):
     """``x_t-dot`` of eq. (29) for pursuer ``i`` in lane ``ln``: its target's held command
-    (``target_velocity = "command"``) or its current earth-frame velocity (``"measured"``).
-    ``n_e``: the number of evaders, when known (one: the target row is fixed)."""
+    (``target_velocity = "command"``) or its current earth-frame velocity (``"measured"``);
+    with ``measured == 2`` the sensing stage's measurement of either
+    (:func:`mesc.imperfections.measure`).  ``n_e``: the number of evaders, when known (one:
+    the target row is fixed)."""
     n_p = S.grp.shape[0]
+    if measured == 2:
+        e = 0 if n_e == 1 else S.grp[i, ln]
+        return W.mvx[e, ln], W.mvy[e, ln]
     ti = n_p if n_e == 1 else n_p + S.grp[i, ln]
     if measured:
         return earth_velocity(
@@ -651,17 +691,26 @@ def integrate(S, W, full, euler):
 
     RK4 with the heading rotations by their series (:func:`mesc.integrate.rk4_step_series`,
     branch-free), redone with library trigonometry where a rotation was too large for it;
-    explicit Euler for comparisons.
+    explicit Euler for comparisons.  A random force (:func:`mesc.imperfections.disturb`)
+    adds its generalised force to the wheels' (eq. 5), held over the sample like them.
     """
     n_r, nl = S.x.shape
     P = W.P
     dt = P[ROW.dt, 0]
+    dist = W.imp[FLAG_DISTURBANCE]
     if euler:
         for r in range(n_r):
             for ln in range(nl):
+                tr = S.tr[r, ln]
+                tl = S.tl[r, ln]
+                if dist and P[ROW.force_noise, ln] > 0.0:  # the force as wheel torques
+                    half = 0.5 * P[ROW.wheel_radius, ln]
+                    turn = W.gd[r, ln] * P[ROW.inv_half_width, ln]
+                    tr = tr + half * (W.fd[r, ln] + turn)
+                    tl = tl + half * (W.fd[r, ln] - turn)
                 (W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln]) = euler_step(
                     S.x[r, ln], S.y[r, ln], S.th[r, ln], S.q3[r, ln], S.q4[r, ln], S.q5[r, ln],
-                    S.tr[r, ln], S.tl[r, ln], dt, P[ROW.mass, ln], P[ROW.axle_offset, ln],
+                    tr, tl, dt, P[ROW.mass, ln], P[ROW.axle_offset, ln],
                     P[ROW.inertia, ln], P[ROW.wheel_radius, ln], P[ROW.half_width, ln], full,
                 )  # fmt: skip
         return
@@ -670,6 +719,10 @@ def integrate(S, W, full, euler):
             f, g = wheel_force(
                 S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
             )
+            if dist:  # the random force's generalised force (mesc.imperfections.disturb)
+                on = P[ROW.force_noise, ln] > 0.0
+                f = f + W.fd[r, ln] if on else f
+                g = g + W.gd[r, ln] if on else g
             (
                 W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln],
                 W.big[r, ln],
@@ -688,6 +741,9 @@ def integrate(S, W, full, euler):
                 f, g = wheel_force(
                     S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
                 )
+                if dist and P[ROW.force_noise, ln] > 0.0:
+                    f = f + W.fd[r, ln]
+                    g = g + W.gd[r, ln]
                 (W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln]) = rk4_step_cs(
                     S.x[r, ln], S.y[r, ln], S.th[r, ln], S.q3[r, ln], S.q4[r, ln], S.q5[r, ln],
                     W.cc[r, ln], W.sn[r, ln], f, g, dt, P[ROW.axle_offset, ln],

@@ -26,11 +26,11 @@ import numpy as np
 
 from .errors import MescError, OutputError, ParameterError, ScenarioError
 from .params import ROW
-from .scenario_file import dumps, loads
+from .scenario_file import IMPERFECTIONS, dumps, loads
 from .world import Batch, Scenario
 
 #: Parameters a sweep may vary: the packed, per-game ones.
-VARIABLE_SECTIONS = ("robot", "controller")
+VARIABLE_SECTIONS = ("robot", "controller", "sensing", "actuation", "disturbance")
 MANIFEST = "sweep.json"
 
 
@@ -67,12 +67,18 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
         close = difflib.get_close_matches(section, VARIABLE_SECTIONS, n=1)
         hint = f"; did you mean `{close[0]}.{name}`?" if close and name else ""
         raise ParameterError(
-            f"`{key}` cannot be varied per game; expected robot.<field> or controller.<field>{hint}"
+            f"`{key}` cannot be varied per game; expected "
+            f"{', '.join(s + '.<field>' for s in VARIABLE_SECTIONS)}{hint}"
         )
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise ParameterError(f"`{key}` must be a number, got {value!r}")
     own = {f.name for f in fields(sc.controller.options)}
-    known = set(sc.robot.to_dict()) if section == "robot" else set(_AP) | set(_ESC) | own
+    if section == "robot":
+        known = set(sc.robot.to_dict())
+    elif section in IMPERFECTIONS:
+        known = {f.name for f in fields(IMPERFECTIONS[section][0])}
+    else:
+        known = set(_AP) | set(_ESC) | own
     if name not in known:
         close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
         hint = (
@@ -86,6 +92,11 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
     try:
         if section == "robot":
             return sc.replace(robot=sc.robot.replace(**{name: float(value)}))
+        if section in IMPERFECTIONS:
+            if isinstance(value, str):
+                raise ParameterError(f"`{key}` must be a number, got {value!r}")
+            table = getattr(sc, section)
+            return sc.replace(**{section: table.replace(**{name: float(value)})})
         if name in _AP:
             return sc.replace(autopilot=sc.autopilot.replace(**{name: float(value)}))
         if name in _ESC or name in own:
@@ -448,10 +459,20 @@ def manifest_differences(old: dict, new: dict) -> list[str]:
     return diffs
 
 
+def _noisy(sc: Scenario) -> bool:
+    """The scenario draws random numbers while it runs (sensing, actuation or disturbance
+    noise, bias, dropout)."""
+    s, a, d = sc.sensing, sc.actuation, sc.disturbance
+    return (s.position_noise, s.velocity_noise, s.bias, s.dropout, a.torque_noise,
+            d.force_noise) != (0.0,) * 6  # fmt: skip
+
+
 def is_identical(spec: SweepSpec) -> bool:
     """Whether every game of a grid point is the same (the scenario draws nothing)."""
     if spec.ranges or spec.count < 2:
         return False
+    if any(key.partition(".")[0] in IMPERFECTIONS for key in spec.grid) or _noisy(spec.scenario):
+        return False  # the noise differs from game to game (it is keyed by the game's seed)
     g0 = spec.scenario.realize(game_seed(spec.seed, 0)).replace(seed=0)
     g1 = spec.scenario.realize(game_seed(spec.seed, 1)).replace(seed=0)
     return g0 == g1

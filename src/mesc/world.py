@@ -37,7 +37,17 @@ import numpy as np
 from .allocation import Allocation
 from .errors import ScenarioError
 from .evaders import MotionStrategy, Schedule, _real, _vec2, strategy_of
-from .params import AutopilotParams, EscParams, RobotParams, SimulationParams, pack, pack_fields
+from .params import (
+    ActuationParams,
+    AutopilotParams,
+    DisturbanceParams,
+    EscParams,
+    RobotParams,
+    SensingParams,
+    SimulationParams,
+    pack,
+    pack_fields,
+)
 
 
 def _physical(heading: float | None, speed: float) -> None:
@@ -281,6 +291,9 @@ class Scenario:
     random: RandomSpec | None = None
     description: str = ""
     allocation: Allocation = field(default_factory=Allocation)
+    sensing: SensingParams = field(default_factory=SensingParams)
+    actuation: ActuationParams = field(default_factory=ActuationParams)
+    disturbance: DisturbanceParams = field(default_factory=DisturbanceParams)
 
     def __post_init__(self) -> None:
 
@@ -299,6 +312,22 @@ class Scenario:
             raise ScenarioError("`evaders` must hold at least one evader, got none")
         if not isinstance(self.allocation, Allocation):
             raise ScenarioError(f"`allocation` must be an Allocation, got {self.allocation!r}")
+        for name, cls in (
+            ("sensing", SensingParams),
+            ("actuation", ActuationParams),
+            ("disturbance", DisturbanceParams),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise ScenarioError(
+                    f"`{name}` must be a {cls.__name__}, got {getattr(self, name)!r}"
+                )
+        dt = self.simulation.dt
+        steps = round(self.sensing.delay / dt)
+        if abs(steps * dt - self.sensing.delay) > 1e-9 * max(dt, self.sensing.delay):
+            raise ScenarioError(
+                f"`sensing.delay` must be a multiple of simulation.dt ({dt:g} s), got "
+                f"{self.sensing.delay!r} (nearest: {steps * dt:g})"
+            )
         if self.kind == "game" and not self.pursuers:
             raise ScenarioError("`pursuers` must hold at least one pursuer in a game, got none")
         for i, p in enumerate(self.pursuers):
@@ -361,8 +390,9 @@ class Scenario:
         """The concrete game: draw what :attr:`random` asks for, from ``seed``.
 
         ``seed`` defaults to :attr:`seed`. Evaders on a random walk get their schedule drawn
-        too. A scenario with nothing to draw is returned unchanged. The same seed always
-        gives the same game.
+        too. A scenario with nothing to draw is returned with only its seed set (the seed
+        also keys the noise of the imperfections, :mod:`mesc.imperfections`). The same seed
+        always gives the same game.
         """
 
         def drawn(mover) -> bool:
@@ -371,11 +401,12 @@ class Scenario:
 
         walkers = [j for j, e in enumerate(self.evaders) if drawn(e)]
         walking = [k for k, o in enumerate(self.obstacles) if drawn(o)]
-        if self.random is None and not walkers and not walking:
-            return self
         seed = self.seed if seed is None else seed
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ScenarioError(f"`seed` must be a non-negative integer, got {seed!r}")
+        if self.random is None and not walkers and not walking:
+            # nothing to draw; the seed still keys the imperfections' noise
+            return self if int(seed) == self.seed else self.replace(seed=int(seed))
         rng = np.random.default_rng(int(seed))
         evaders = list(self.evaders)
         listed = list(self.obstacles)
@@ -584,6 +615,8 @@ class Batch:
                 sc.robot, sc.autopilot, sc.controller, sc.simulation,
                 ignores_range=specs[b].ignores_range,
                 balanced=sc.allocation.rule == "balanced", alloc_period=sc.allocation.period,
+                sensing=sc.sensing, actuation=sc.actuation, disturbance=sc.disturbance,
+                seed=sc.seed,
             )  # fmt: skip
             kp = pack_fields(sc.controller.options)
             kparams[b, : kp.shape[0]] = kp
