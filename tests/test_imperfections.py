@@ -8,6 +8,7 @@ wrong scale fails it).
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from mesc.imperfections import actuate, disturb, measure, normal_pair, uniform, 
 from mesc.params import ActuationParams, DisturbanceParams, SensingParams
 from mesc.scenario_file import dumps, loads, shipped
 from mesc.stages import make_block
+from mesc.summary import robustness_curves, robustness_figures, summarize
 from mesc.sweep import SweepSpec, load_results, run_sweep
 from mesc.world import Batch
 
@@ -463,5 +465,46 @@ def test_every_field_is_settable_and_a_grid_axis(tmp_path, capsys):
     # the all-off point is the plain game; the others differ from it
     plain = mesc.simulate(base.realize(int(df.loc[0, "seed"])), record_every=0, check=False)
     assert df.loc[0, "min_pursuer_pursuer_m"] == plain.minima[0, 0]
+    summaries, text = summarize(tmp_path / "g")
+    assert "robustness: modified against sensing.position_noise" in text
+    curves = json.loads((tmp_path / "g" / "summary" / "robustness.json").read_text())
+    assert {c["axis"] for c in curves} == set(grid) and len(curves) == 3 * 4
+    for key in grid:
+        assert (tmp_path / "g" / "summary" / f"robustness_{key.replace('.', '_')}.png").exists()
     # (the minimum pursuer-pursuer distance of these 0.5 s games may be the one at t = 0)
     assert df.groupby("grid_point")["final_pe_0_m"].first().nunique() == 8
+
+
+def test_robustness_curves_count_rates_with_wilson_intervals(tmp_path):
+    rng = np.random.default_rng(5)
+    n = 40
+    df = pd.DataFrame(
+        {
+            "controller_kind": np.repeat(["modified", "robust"], 2 * n),
+            "sensing_delay": np.tile(np.repeat([0.0, 0.05], n), 2),
+            "collision_free": rng.random(4 * n) < 0.7,
+            "encircled": rng.random(4 * n) < 0.4,
+        }
+    )
+    df["time_to_encircle_s"] = np.where(df["encircled"], rng.uniform(10, 90, 4 * n), np.nan)
+    grid = {"controller.kind": ["modified", "robust"], "sensing.delay": [0.05, 0.0]}
+    curves = robustness_curves(df, grid, "modified")
+    assert [(c["axis"], c["kind"]) for c in curves] == [
+        ("sensing.delay", "modified"),
+        ("sensing.delay", "robust"),
+    ]
+    for c in curves:
+        assert [p["value"] for p in c["points"]] == [0.0, 0.05]
+        for p in c["points"]:
+            g = df[(df["controller_kind"] == c["kind"]) & (df["sensing_delay"] == p["value"])]
+            assert p["games"] == n
+            for r in ("collision_free", "encircled"):
+                k = int(g[r].sum())
+                ci = stats.binomtest(k, n).proportion_ci(method="wilson")
+                assert p[r]["count"] == k and p[r]["rate"] == k / n
+                assert p[r]["ci95"] == [ci.low, ci.high]
+            t = g["time_to_encircle_s"].dropna().to_numpy()
+            assert p["time_to_encircle_s"]["q50"] == np.quantile(t, 0.5)
+            assert p["time_to_encircle_s"]["q25"] == np.quantile(t, 0.25)
+    names = robustness_figures(curves, tmp_path)
+    assert names == ["robustness_sensing_delay.png"] and (tmp_path / names[0]).stat().st_size
