@@ -26,7 +26,7 @@ import numpy as np
 from numba import prange
 
 from . import stages as stg
-from ._jit import file_hash, jit, specialise
+from ._jit import file_hash, jit, kernel, specialise
 from .controllers import get_controller
 from .errors import ParameterError
 from .esc import esc_gradient
@@ -66,13 +66,16 @@ def _observe(S, W, G, n_p, n_e, k):
     update_metrics(S, W, n_p, n_e, t)
 
 
-def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold):
+def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold, given, gu):
     """Advance the block from its sample ``S.k[0]`` to ``k1`` (observed), Fig. 4.
 
-    ``hold``: the commands in ``S.ux``, ``S.uy`` are given (the environments) and held;
-    otherwise the evaders' motions and the controller compute them at every sample.  At
-    the last sample of a recorded game the commands and torques are computed and recorded,
-    without a step.  Returns the number of live lanes.
+    ``hold``: 0, the evaders' motions and the controller compute the commands at every
+    sample; 1, the commands in ``S.ux``, ``S.uy`` are given (the environments) and held;
+    2, the motions and the controller compute them at every sample except for the robots
+    ``r`` with ``given[r]`` (R,), which hold ``gu[r]`` (R, 2, nl) (learning agents among
+    the baseline ones; the evaders' given commands are in place before the controller
+    reads them).  At the last sample of a recorded game the commands and torques are
+    computed and recorded, without a step.  Returns the number of live lanes.
     """
     n_r = S.x.shape[0]
     dt = W.P[ROW.dt, 0]
@@ -83,10 +86,14 @@ def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold):
         last = k >= k1
         if last and not (rec.every > 0 and k == n_steps):
             break
-        if not hold:
+        if hold != 1:
             evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
+            if hold == 2:
+                _give(S, given, gu, n_p, n_r)
             limit_commands(S, W, n_p, n_r)
             CONTROLLER(S, W, n_p, n_e, k, t, full, measured)  # noqa: F821
+            if hold == 2:
+                _give(S, given, gu, 0, n_p)
             limit_commands(S, W, 0, n_p)
         autopilot(S, W, full)
         record(S, W, rec, k)
@@ -114,9 +121,22 @@ def _run(G, idx, block, n_e, nz, tol_pe, tol_pp, rec, n_steps, full, euler, meas
         lanes = idx[b0 : min(b0 + block, idx.shape[0])]
         S, W = make_block(G, lanes, n_e, nz, tol_pe, tol_pp)
         OBSERVE(S, W, G, n_p, n_e, 0)  # noqa: F821
-        ADVANCE(S, W, G, rec, n_p, n_e, n_steps, n_steps, full, euler, measured, False)  # noqa: F821
+        no_given = np.zeros(0, dtype=np.bool_)
+        no_gu = np.zeros((0, 2, 0))
+        ADVANCE(S, W, G, rec, n_p, n_e, n_steps, n_steps, full, euler, measured, 0, no_given,  # noqa: F821
+                no_gu)  # fmt: skip
         store_block(S, W, n_e, final, mins, mins_t, contact_t, status, fail_robot, fail_t,
                     encircle_t, encircle_te, group_final)  # fmt: skip
+
+
+@kernel
+def _give(S, given, gu, r0, r1):
+    """``S.ux, S.uy = gu`` in the rows ``r0..r1-1`` flagged in ``given``."""
+    for r in range(r0, r1):
+        if given[r]:
+            for ln in range(S.x.shape[1]):
+                S.ux[r, ln] = gu[r, 0, ln]
+                S.uy[r, ln] = gu[r, 1, ln]
 
 
 def _commands(S, W, G, n_p, n_e, full, measured, raw):
@@ -273,9 +293,12 @@ class Stepper:
         The games (one controller kind and feed-forward setting for all).
     tol : (float, float)
         Encirclement tolerances (m).
+    n_steps : int, optional
+        Samples the games may run (default: the scenario's duration; the batched
+        environments, which restart games lane by lane, run an open-ended block).
     """
 
-    def __init__(self, batch, tol=(1.0, 0.25)) -> None:
+    def __init__(self, batch, tol=(1.0, 0.25), n_steps: int | None = None) -> None:
         kinds = set(zip(batch.kinds, map(bool, batch.measured), strict=True))
         if len(kinds) != 1:
             raise ParameterError(
@@ -291,8 +314,10 @@ class Stepper:
         self.n_p, self.n_e = batch.n_pursuers, batch.n_evaders
         self.full = batch.simulation.model == "full"
         self.euler = batch.simulation.integrator == "euler"
-        self.n_steps = batch.simulation.n_steps
+        self.n_steps = batch.simulation.n_steps if n_steps is None else int(n_steps)
         self.dt = batch.simulation.dt
+        self._no_given = np.zeros(0, dtype=np.bool_)
+        self._no_gu = np.zeros((0, 2, 0))
         self.tol = (float(tol[0]), float(tol[1]))
         self._observe, self._advance, _, self._commands = compiled(kind)
         self._rec = Record(
@@ -331,14 +356,33 @@ class Stepper:
         out[self.n_p :] = self.raw
         return out
 
-    def advance(self, commands: np.ndarray, n_samples: int = 1) -> int:
+    def advance(self, commands: np.ndarray, n_samples: int = 1, given=None) -> int:
         """Hold ``commands`` (R, 2, B) (m/s; limited here) for ``n_samples`` samples;
-        returns the number of live games."""
+        returns the number of live games.
+
+        ``given`` (R,) bool, optional: only the robots flagged hold their ``commands``; the
+        others follow the evaders' motions and the controller kind, recomputed at every
+        sample as in :func:`run` (learning agents among baseline opponents).
+        """
         S = self.S
-        S.ux[:] = commands[:, 0]
-        S.uy[:] = commands[:, 1]
-        _limit_all(S, self.W)
         k1 = min(self.k + int(n_samples), self.n_steps)
+        if given is None:
+            S.ux[:] = commands[:, 0]
+            S.uy[:] = commands[:, 1]
+            _limit_all(S, self.W)
+            hold, flags, gu = 1, self._no_given, self._no_gu
+        else:
+            hold = 2
+            flags = np.ascontiguousarray(given, dtype=np.bool_)
+            gu = np.ascontiguousarray(commands, dtype=np.float64)
+            if (
+                flags.shape != (self.batch.n_robots,)
+                or gu.shape != S.ux.shape[:1] + (2,) + S.ux.shape[1:]
+            ):
+                raise ParameterError(
+                    f"`given` must be (R,) = ({self.batch.n_robots},) and `commands` (R, 2, B), "
+                    f"got {flags.shape} and {gu.shape}"
+                )
         return int(
             self._advance(
                 S,
@@ -352,7 +396,9 @@ class Stepper:
                 self.full,
                 self.euler,
                 self.measured,
-                True,
+                hold,
+                flags,
+                gu,
             )  # fmt: skip
         )
 
