@@ -1,7 +1,8 @@
 """Every registered controller kind x every evader strategy x both robot models, on every
 path (in the style of scipy's ``test_ivp``): a single game, one lane of a 64-game batch,
-the environment stepper driven by the kind's own policy, and a sweep row give the same
-numbers, bit for bit -- or the path refuses with an error."""
+the environment stepper driven by the kind's own policy, a lane of the batched
+environments' simulator, and a sweep row give the same numbers, bit for bit -- or the path
+refuses with an error."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import pytest
 
 from mesc import Evader, Obstacle, Pursuer, RandomSpec, Scenario, Schedule, simulate
 from mesc.controllers import kinds
+from mesc.envs.batched import GameBatch
 from mesc.envs.core import GameStepper
 from mesc.evaders import Flee, RandomWalk, Waypoints
 from mesc.params import EscParams, SimulationParams
@@ -70,6 +72,14 @@ def test_same_game_on_every_path(kind, strategy, model):
     out = st._outputs()
     for name in ("minima", "minima_t", "contact_t", "encircle_t"):
         np.testing.assert_array_equal(_bits(out[name][0]), _bits(getattr(single, name)[0]))
+
+    # the batched environment's simulator with no learner: lane 1 of two games per call
+    gb = GameBatch(game, 2, learners=[], frame_skip=1)
+    gb.reset([0, 0])
+    for _ in range(gb.max_cycles):
+        gb.step(np.zeros((2, 0, 2)))
+    np.testing.assert_array_equal(_bits(gb.native_state()[1]), _bits(single.final_state[0]))
+    np.testing.assert_array_equal(_bits(gb.stepper.outputs()["minima"][1]), _bits(single.minima[0]))
 
     # a sweep row: the template draws pursuer 1, the row is the game of its seed
     template = game.replace(

@@ -1,25 +1,37 @@
 """Environments for learning and benchmarking policies on mesc games (extra ``mesc[rl]``).
 
-* :func:`parallel_env`: a PettingZoo ``ParallelEnv`` over any scenario;
-* ``gymnasium.make("mesc/Pursuit-v0")``: one learning pursuer, teammates on MESC, the evader
-  on its scenario motion (:class:`PursuitEnv`);
-* :mod:`mesc.envs.policies`: the paper's MESC and the evader motions as policies.
+* ``gymnasium.make("mesc/Pursuit-v0")``: one learning agent (:class:`PursuitEnv`), a pursuer
+  among teammates on the scenario's controller kind or the evader against pursuers on any
+  registered kind (``role=``, ``opponent=``);
+* ``gymnasium.make_vec("mesc/Pursuit-v0", num_envs=B)``: ``B`` such games stepped together on
+  the compiled driver (:class:`PursuitVectorEnv`, a ``gymnasium.vector.VectorEnv``);
+* :func:`parallel_env`: a PettingZoo ``ParallelEnv`` over any game;
+* :class:`BatchedParallelEnv`: ``B`` games with every agent's data batched (VMAS style);
+* :mod:`mesc.envs.policies`: the scenario's laws as baseline policies.
 
-See ``docs/envs.md``.
+All are views of :class:`~mesc.envs.batched.GameBatch`.  See ``docs/envs.md``.
 """
 
 from __future__ import annotations
 
-from .parallel import parallel_env
+from .batched import GameBatch, Rewards, default_scenario
+from .multiagent import BatchedParallelEnv
+from .parallel import MescParallelEnv, parallel_env
 from .policies import KindPolicy, MescPolicy, MotionPolicy, RandomPolicy, default_policies
 
 __all__ = [
+    "BatchedParallelEnv",
+    "GameBatch",
+    "KindPolicy",
+    "MescParallelEnv",
     "MescPolicy",
     "MotionPolicy",
     "PursuitEnv",
+    "PursuitVectorEnv",
     "RandomPolicy",
-    "KindPolicy",
+    "Rewards",
     "default_policies",
+    "default_scenario",
     "parallel_env",
 ]
 
@@ -29,6 +41,10 @@ def __getattr__(name: str):
         from .gym_env import PursuitEnv
 
         return PursuitEnv
+    if name == "PursuitVectorEnv":
+        from .vector import PursuitVectorEnv
+
+        return PursuitVectorEnv
     raise AttributeError(name)
 
 
@@ -38,7 +54,12 @@ def _register() -> None:
     except ImportError:  # the core package does not need it
         return
     if "mesc/Pursuit-v0" not in gymnasium.registry:
-        gymnasium.register(id="mesc/Pursuit-v0", entry_point="mesc.envs.gym_env:PursuitEnv")
+        gymnasium.register(
+            id="mesc/Pursuit-v0",
+            entry_point="mesc.envs.gym_env:PursuitEnv",
+            vector_entry_point="mesc.envs.vector:PursuitVectorEnv",
+            max_episode_steps=1000,
+        )
 
 
 _register()

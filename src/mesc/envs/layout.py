@@ -1,82 +1,170 @@
-"""Observation layout of the environments (one flat float64 vector per agent).
+"""Observations of the environments: relative to the agent, normalised, float32, in [-1, 1].
 
-Pursuer ``i`` observes, in this order:
+With ``L`` the batch's ``length_scale`` (m), ``v_max`` the speed of a full action (the speed
+limit) and ``w_max`` the turn-rate limit, a relative position ``d = other - self`` (m, earth
+frame, the frame of the actions) enters as ``d / (L + |d|)`` (:func:`mesc.envs.batched.bounded`:
+linear near the agent, below 1 in norm at any distance), velocities as ``v / v_max`` and
+turn rates as ``omega / w_max`` (clipped to [-1, 1]).  Pursuer ``i`` observes, in order:
 
-================================  =====================================================
-block                             entries
-================================  =====================================================
-self                              ``x, y, cos th, sin th, v, omega`` (m, -, -, m/s, rad/s)
-each evader ``e`` (always seen)   ``dx, dy, vx, vy, cmd_x, cmd_y``: position relative to
-                                  the pursuer (m), measured velocity and latest velocity
-                                  command (m/s; the ``x_t-dot`` of eq. 29)
-each other pursuer ``j``          ``dx, dy, vx, vy, mask``; mask 1 if closer than
-(index order, ``j != i``)         ``d_range`` (eq. 30), else 0 and the entries are 0;
-                                  a pursuer chasing another evader is seen within
-                                  ``r_obs`` instead (it counts as an obstacle,
-                                  :mod:`mesc.allocation`)
-each obstacle ``k``               ``dx, dy, radius, mask``; mask 1 if closer than
-                                  ``r_obs`` (eq. 31)
-================================  =====================================================
+=============================  ==========================================================
+block                          entries
+=============================  ==========================================================
+self                           ``cos th, sin th, v, omega, vx, vy``
+each evader ``e``              ``dx, dy, vx, vy, mine``; ``mine`` 1 if ``e`` is the
+                               pursuer's target (always seen)
+each other pursuer ``j``       ``dx, dy, vx, vy, seen``; seen if closer than ``d_range``
+(index order, ``j != i``)      (eq. 30; a pursuer of another group within ``r_obs``, as
+                               an obstacle), else the entries are 0
+each obstacle ``k``            ``dx, dy, radius / L, seen``; seen within ``r_obs`` (eq. 31)
+time                           the fraction of ``max_cycles`` left
+=============================  ==========================================================
 
-Evader ``e`` observes ``self``, then every pursuer ``(dx, dy, vx, vy, mask)`` with the mask
-for ``d_range``, then the obstacles as above.  Relative positions are ``other - self``.
+Evader ``e`` observes ``self``, every pursuer ``(dx, dy, vx, vy, seen)`` (seen within the
+batch's ``evader_sight``, default everywhere), the obstacles as above, and the time.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from .._jit import jit, kernel
+from ..params import ROW
+
 SELF = 6
-EVADER = 6
+EVADER = 5
 MATE = 5
 OBSTACLE = 4
+TIME = 1
 
 
 def pursuer_size(n_p: int, n_e: int, n_o: int) -> int:
     """Length of a pursuer's observation."""
-    return SELF + EVADER * n_e + MATE * (n_p - 1) + OBSTACLE * n_o
+    return SELF + EVADER * n_e + MATE * (n_p - 1) + OBSTACLE * n_o + TIME
 
 
 def evader_size(n_p: int, n_o: int) -> int:
     """Length of an evader's observation."""
-    return SELF + MATE * n_p + OBSTACLE * n_o
+    return SELF + MATE * n_p + OBSTACLE * n_o + TIME
 
 
-def observe(stepper, last_cmd: np.ndarray) -> list[np.ndarray]:
-    """Observation of every robot (engine order: pursuers, then evaders)."""
-    from ..params import ROW
+def observe(gb, robots=None) -> tuple[np.ndarray, np.ndarray]:
+    """Observations of the batch ``gb`` (:class:`~mesc.envs.batched.GameBatch`) for the
+    robots ``robots`` (engine indices; default all): the pursuers among them
+    ``(B, n, pursuer_size)`` and the evaders ``(B, m, evader_size)``, float32, in the order
+    given (one compiled pass over the block's arrays)."""
+    st = gb._st
+    S, W = st.S, st.W
+    B, n_p, n_e, n_o = gb.num_envs, gb.n_p, gb.n_e, gb.n_o
+    rows = np.arange(gb.n_r) if robots is None else np.asarray(robots, dtype=np.int64)
+    rp, re = rows[rows < n_p], rows[rows >= n_p]
+    out_p = np.empty((B, rp.size, pursuer_size(n_p, n_e, n_o)), dtype=np.float32)
+    out_e = np.empty((B, re.size, evader_size(n_p, n_o)), dtype=np.float32)
+    left = np.clip(1.0 - gb.steps / gb.max_cycles, 0.0, 1.0)
+    _observe(
+        S.x, S.y, S.th, S.q3, S.q4, S.q5, st.full, W.P[ROW.axle_offset], S.grp, S.ox, S.oy,
+        W.orad, W.P[ROW.d_range2], W.P[ROW.r_obs2], gb.evader_sight2, gb.length_scale, gb.vmax,
+        gb.wmax, left, rp, re, out_p, out_e,
+    )  # fmt: skip
+    return out_p, out_e
 
-    st = stepper.named_state()
-    x, y = st["x"], st["y"]
-    vx, vy = st["vx"], st["vy"]
-    n_p, n_r = stepper.n_p, stepper.n_r
-    obs_c = stepper.obstacles_now()
-    drange2, robs2 = stepper.p[ROW.d_range2], stepper.p[ROW.r_obs2]
-    target = stepper.target
-    out = []
-    for r in range(n_r):
-        parts = [
-            x[r],
-            y[r],
-            np.cos(st["theta"][r]),
-            np.sin(st["theta"][r]),
-            st["v"][r],
-            st["omega"][r],
-        ]
-        if r < n_p:
-            for e in range(n_p, n_r):
-                parts += [x[e] - x[r], y[e] - y[r], vx[e], vy[e], last_cmd[e, 0], last_cmd[e, 1]]
-            mates = [j for j in range(n_p) if j != r]
-        else:
-            mates = list(range(n_p))
-        for j in mates:
-            dx, dy = x[j] - x[r], y[j] - y[r]
-            same = r >= n_p or target[j] == target[r]
-            seen = dx * dx + dy * dy < (drange2 if same else robs2)
-            parts += [dx, dy, vx[j], vy[j], 1.0] if seen else [0.0, 0.0, 0.0, 0.0, 0.0]
-        for k in range(obs_c.shape[0]):
-            dx, dy = obs_c[k, 0] - x[r], obs_c[k, 1] - y[r]
-            seen = dx * dx + dy * dy < robs2
-            parts += [dx, dy, stepper.obs_r[k], 1.0] if seen else [0.0, 0.0, 0.0, 0.0]
-        out.append(np.array(parts, dtype=np.float64))
-    return out
+
+@kernel
+def _unit(v):
+    return min(max(v, -1.0), 1.0)
+
+
+@jit
+def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs2, sight2, L,
+             vmax, wmax, left, rp, re, out_p, out_e):  # fmt: skip
+    """The observation table of the module docstring, game by game, of the pursuers ``rp``
+    into ``out_p`` and the evaders ``re`` into ``out_e``."""
+    n_r, nb = x.shape
+    n_p = grp.shape[0]
+    n_e = n_r - n_p
+    n_o = ox.shape[0]
+    vx = np.empty(n_r)
+    vy = np.empty(n_r)
+    for b in range(nb):
+        a = a_off[b]
+        for r in range(n_r):  # earth-frame velocities (the full model's states)
+            if full:
+                xd = q3[r, b]
+                yd = q4[r, b]
+            else:
+                c = math.cos(th[r, b])
+                s = math.sin(th[r, b])
+                xd = c * q3[r, b] - a * s * q4[r, b]
+                yd = s * q3[r, b] + a * c * q4[r, b]
+            vx[r] = _unit(xd / vmax)
+            vy[r] = _unit(yd / vmax)
+        for row in range(rp.shape[0] + re.shape[0]):
+            if row < rp.shape[0]:
+                r = rp[row]
+                out = out_p[b, row]
+            else:
+                r = re[row - rp.shape[0]]
+                out = out_e[b, row - rp.shape[0]]
+            c = math.cos(th[r, b])
+            s = math.sin(th[r, b])
+            if full:
+                v = c * q3[r, b] + s * q4[r, b]
+                w = q5[r, b]
+            else:
+                v = q3[r, b]
+                w = q4[r, b]
+            out[0] = c
+            out[1] = s
+            out[2] = _unit(v / vmax)
+            out[3] = _unit(w / wmax)
+            out[4] = vx[r]
+            out[5] = vy[r]
+            j = SELF
+            if r < n_p:
+                for e in range(n_e):
+                    dx = x[n_p + e, b] - x[r, b]
+                    dy = y[n_p + e, b] - y[r, b]
+                    f = 1.0 / (L + math.sqrt(dx * dx + dy * dy))
+                    out[j] = dx * f
+                    out[j + 1] = dy * f
+                    out[j + 2] = vx[n_p + e]
+                    out[j + 3] = vy[n_p + e]
+                    out[j + 4] = 1.0 if grp[r, b] == e else 0.0
+                    j += EVADER
+            for m in range(n_p):
+                if m == r:
+                    continue
+                dx = x[m, b] - x[r, b]
+                dy = y[m, b] - y[r, b]
+                d2 = dx * dx + dy * dy
+                if r < n_p:
+                    seen = d2 < (drange2[b] if grp[m, b] == grp[r, b] else robs2[b])
+                else:
+                    seen = d2 < sight2
+                if seen:
+                    f = 1.0 / (L + math.sqrt(d2))
+                    out[j] = dx * f
+                    out[j + 1] = dy * f
+                    out[j + 2] = vx[m]
+                    out[j + 3] = vy[m]
+                    out[j + 4] = 1.0
+                else:
+                    for q in range(MATE):
+                        out[j + q] = 0.0
+                j += MATE
+            for k in range(n_o):
+                dx = ox[k, b] - x[r, b]
+                dy = oy[k, b] - y[r, b]
+                d2 = dx * dx + dy * dy
+                if d2 < robs2[b]:
+                    f = 1.0 / (L + math.sqrt(d2))
+                    out[j] = dx * f
+                    out[j + 1] = dy * f
+                    out[j + 2] = min(orad[k, b] / L, 1.0)
+                    out[j + 3] = 1.0
+                else:
+                    for q in range(OBSTACLE):
+                        out[j + q] = 0.0
+                j += OBSTACLE
+            out[j] = left[b]

@@ -1,0 +1,515 @@
+"""B games stepped together: the compiled driver with the learners' commands fed from outside.
+
+:class:`GameBatch` is the simulator of every environment of :mod:`mesc.envs`: one block of
+``B`` games ("lanes") of :class:`mesc.driver.Stepper`, advanced by one call per environment
+step, with the observations, rewards and episode ends of all games and agents computed as
+arrays ``(B, agents, ...)`` -- no Python loop over games or agents in a step.  The single-game
+environments are views of a batch of one.
+
+Roles: the robots flagged in ``learners`` hold the commands given from outside over the
+step; every other robot follows the scenario's controller kind (pursuers) or evader motion
+(evaders), recomputed by the driver at every 5 ms sample exactly as in :func:`mesc.simulate`
+(:meth:`mesc.driver.Stepper.advance` with ``given``).  With no learners a batch *is*
+:func:`mesc.simulate`, bit for bit.
+
+Games restart lane by lane (:meth:`GameBatch.reset_lanes`): a finished game's lane is
+filled with a newly drawn game while the others go on.  The block has one clock, so a
+restarted game starts at the block's current sample; everything a game computes from its
+own clock is shifted by its start time (balanced allocation, scheduled motions, the times
+of the online metrics), so a restarted game of a time-invariant scenario (motions that are
+constant velocities or strategies, static obstacles, a controller kind without a clock)
+gives the same numbers as the same game started alone, bit for bit (tested).  Two
+exceptions, documented in ``docs/envs.md``: a scheduled motion switches on the shifted
+time (equal to within rounding), and the true-ESC dither ``cos(w t)`` keeps the block's
+clock (its phase at the start of a restarted game is not zero).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._jit import jit
+from ..driver import Stepper, compiled, games_of
+from ..errors import ParameterError
+from ..params import ROW
+from ..robot import from_native
+from ..stages import make_block
+from ..world import Batch, Scenario
+
+#: Samples an open-ended block may run (the games end by the environments' own rules).
+OPEN_STEPS = 2**62
+
+#: State fields of a block that are not per lane.
+_BLOCK_STATE = {"k"}
+#: Work fields that are not per lane (the others, parameters and what the sensing stage
+#: found, are copied lane by lane when a lane restarts).
+_BLOCK_WORK = {"idx", "moving", "pseen", "pos2", "grp1", "alloc"}
+#: State fields holding times (s) on the block's clock.
+_TIMES = ("mins_t", "contact_t", "last_out", "last_out_e", "fail_t", "t_end", "next_alloc")
+
+
+def default_scenario() -> Scenario:
+    """The environments' default game: the paper's Table V game with random starts.
+
+    ``PEG_random`` (3 pursuers, 1 evader on its constant velocity, 10 obstacles of 1 m)
+    with every pursuer drawn (pursuer 0 too: no fixed start) and 50 s of game time, i.e.
+    1,000 steps of 50 ms.  Every seed gives another game.
+    """
+    from ..scenario_file import shipped
+
+    base = shipped("PEG_random")
+    assert base.random is not None  # the shipped file has its [random] section
+    return base.replace(
+        name="pursuit_random",
+        description="Table V game, every pursuer and obstacle drawn (mesc.envs default)",
+        simulation=base.simulation.replace(duration=50.0, record_every=0),
+        random=dataclasses.replace(base.random, pursuers=(0, 1, 2)),
+    )
+
+
+def load(scenario) -> Scenario:
+    """A scenario from a Scenario, a file path or a shipped name (None: the default)."""
+    if scenario is None:
+        return default_scenario()
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        from ..scenario_file import load_scenario
+
+        sc = load_scenario(scenario)
+    if sc.kind != "game":
+        raise ParameterError(f"`scenario` must be a game (kind = 'game'), got kind {sc.kind!r}")
+    return sc
+
+
+def bounded(d: np.ndarray, scale: float) -> np.ndarray:
+    """Relative vectors ``d`` (..., 2) (m) squashed into the unit disc: ``d / (scale + |d|)``.
+
+    Linear near the agent (slope ``1 / scale``), monotone in the distance, below 1 in norm
+    whatever the arena size."""
+    n = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1])
+    return d / (scale + n)[..., None]
+
+
+@dataclasses.dataclass(frozen=True)
+class Rewards:
+    """Reward weights (dimensionless; see ``docs/envs.md``).
+
+    Attributes
+    ----------
+    formation : float
+        Weight of the dense formation term: a pursuer gets ``-formation * q / max_cycles``
+        per step, with ``q = e / (e + length_scale)`` in [0, 1) of its formation error ``e``
+        (m), so that a whole episode's dense return lies in ``[-formation, 0]``.
+    encircle : float
+        Paid once to every pursuer when the game is encircled or an evader is caught
+        (a pursuer-evader contact); the evaders pay it.
+    collision : float
+        Paid once by every pursuer on a contact of pursuers with each other or with an
+        obstacle; the evaders get it.
+    """
+
+    formation: float = 1.0
+    encircle: float = 1.0
+    collision: float = 1.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ParameterError(f"reward weight `{f.name}` must be a finite number, got {v!r}")
+
+
+class GameBatch:
+    """``num_envs`` games of one scenario, stepped together (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario, str or None
+        The game template (file path, shipped name or Scenario; None: :func:`default_scenario`).
+        Each game is ``scenario.realize(seed)``.
+    num_envs : int
+        Games ``B`` stepped per call.
+    learners : sequence of int, optional
+        Robot indices (engine order: pursuers, then evaders) whose commands are given to
+        :meth:`step`; default every robot.  The others follow the scenario's laws.
+    frame_skip : int
+        Control samples of ``dt`` (5 ms in the paper's games) per step, the command held.
+    max_cycles : int, optional
+        Steps after which a game is truncated (default: the scenario's duration in steps).
+    length_scale : float
+        The distance (m) of the bounded observations and of the formation reward.
+    rewards : Rewards, optional
+        Reward weights.
+    terminate_on_encircle, terminate_on_collision : bool
+        Whether encirclement (or a capture) and a contact of the pursuers end a game.
+    evader_sight : float
+        Range (m) within which an evader sees a pursuer (default: everywhere).
+    encircle_tolerance : (float, float)
+        As :func:`mesc.simulate` (m).
+    """
+
+    def __init__(
+        self,
+        scenario=None,
+        num_envs: int = 1,
+        *,
+        learners: Sequence[int] | None = None,
+        frame_skip: int = 10,
+        max_cycles: int | None = None,
+        length_scale: float = 10.0,
+        rewards: Rewards | None = None,
+        terminate_on_encircle: bool = True,
+        terminate_on_collision: bool = True,
+        evader_sight: float = math.inf,
+        encircle_tolerance: tuple[float, float] = (1.0, 0.25),
+    ) -> None:
+        self.template = load(scenario)
+        sc = self.template
+        if not _count(num_envs):
+            raise ParameterError(f"`num_envs` must be a positive integer, got {num_envs!r}")
+        if not _count(frame_skip):
+            raise ParameterError(f"`frame_skip` must be a positive integer, got {frame_skip!r}")
+        if max_cycles is not None and not _count(max_cycles):
+            raise ParameterError(f"`max_cycles` must be a positive integer, got {max_cycles!r}")
+        if not (isinstance(length_scale, (int, float)) and 0 < length_scale < math.inf):
+            raise ParameterError(
+                f"`length_scale` must be a positive number (m), got {length_scale!r}"
+            )
+        if not (isinstance(evader_sight, (int, float)) and evader_sight > 0):
+            raise ParameterError(
+                f"`evader_sight` must be a positive number (m), got {evader_sight!r}"
+            )
+        self.num_envs = int(num_envs)
+        self.frame_skip = int(frame_skip)
+        self.dt = sc.simulation.dt
+        self.step_s = self.frame_skip * self.dt
+        self.max_cycles = (
+            int(max_cycles)
+            if max_cycles is not None
+            else max(1, math.ceil(sc.simulation.n_steps / self.frame_skip))
+        )
+        self.length_scale = float(length_scale)
+        self.rewards = Rewards() if rewards is None else rewards
+        if not isinstance(self.rewards, Rewards):
+            raise ParameterError(
+                f"`rewards` must be a mesc.envs.Rewards, got {type(rewards).__name__}"
+            )
+        self.terminate_on_encircle = bool(terminate_on_encircle)
+        self.terminate_on_collision = bool(terminate_on_collision)
+        self.evader_sight2 = float(evader_sight) ** 2
+        self.tol = (float(encircle_tolerance[0]), float(encircle_tolerance[1]))
+        self.n_p, self.n_e = len(sc.pursuers), len(sc.evaders)
+        self.n_o = len(sc.obstacles) + (sc.random.obstacles if sc.random else 0)
+        self.n_r = self.n_p + self.n_e
+        lrn = list(range(self.n_r)) if learners is None else [int(i) for i in learners]
+        if len(set(lrn)) != len(lrn) or any(not 0 <= i < self.n_r for i in lrn):
+            raise ParameterError(
+                f"`learners` must be distinct robot indices below {self.n_r}, got {list(learners or [])}"
+            )
+        self.learners = np.array(sorted(lrn), dtype=np.int64)
+        self.given = np.zeros(self.n_r, dtype=bool)
+        self.given[self.learners] = True
+        vmax = sc.robot.speed_limit
+        #: Speed (m/s) of a full action: the robots' speed limit (2.5 m/s where it is off).
+        self.vmax = float(vmax) if math.isfinite(vmax) else 2.5
+        wmax = sc.robot.turn_rate_limit
+        self.wmax = float(wmax) if math.isfinite(wmax) else 3.0
+        self.stepper: Stepper | None = None
+        self.seeds = np.zeros(self.num_envs, dtype=np.int64)
+
+    def __getstate__(self) -> dict:
+        # the stepper holds compiled functions: pickle its arrays, rebuild it on load
+        d = self.__dict__.copy()
+        st = d.pop("stepper")
+        d.pop("_observe_fn", None)
+        d["_snapshot"] = None if st is None else (st.batch, st.G, st.S, st.W)
+        return d
+
+    def __setstate__(self, d: dict) -> None:
+        snap = d.pop("_snapshot")
+        self.__dict__.update(d)
+        self.stepper = None
+        if snap is not None:
+            batch, G, S, W = snap
+            st = Stepper(batch, self.tol, n_steps=OPEN_STEPS)
+            st.G, st.S, st.W = G, S, W
+            self.stepper = st
+            self._observe_fn = compiled(st.kind)[0]
+
+    # ------------------------------------------------------------------ games
+
+    def _realize(self, seeds) -> list[Scenario]:
+        return [self.template.realize(int(s)) for s in seeds]
+
+    def reset(self, seeds: Sequence[int]) -> None:
+        """Start every lane over with the games of ``seeds`` (B,), at sample 0."""
+        arr = np.asarray(seeds, dtype=np.int64).reshape(-1)
+        if arr.shape != (self.num_envs,):
+            raise ParameterError(f"`seeds` must hold {self.num_envs} seeds, got {arr.shape[0]}")
+        self.seeds = arr.copy()
+        batch = Batch.from_scenarios(self._realize(arr))
+        self.stepper = Stepper(batch, self.tol, n_steps=OPEN_STEPS)
+        self._observe_fn = compiled(self.stepper.kind)[0]
+        self.k0 = np.zeros(self.num_envs, dtype=np.int64)  # start sample of each lane's game
+        self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._flags_seen = np.zeros((self.num_envs, 3), dtype=bool)  # encircle/capture, contact
+        self.baseline_k = -1
+        self._update_flags()
+
+    def reset_lanes(self, lanes, seeds) -> None:
+        """Restart the games of ``lanes`` with the games of ``seeds``, at the block's sample."""
+        st = self._st
+        lanes = np.asarray(lanes, dtype=np.int64).reshape(-1)
+        if lanes.size == 0:
+            return
+        seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
+        sub = games_of(Batch.from_scenarios(self._realize(seeds)))
+        k = st.k
+        t0 = k * self.dt
+        G, sub = _fit(st.G, sub)
+        for name, arr in zip(G._fields, G, strict=True):
+            arr[lanes] = getattr(sub, name)
+        if t0 > 0.0:  # schedules on the game's clock: shift them to its start
+            G.sched_t[lanes] += t0
+        st.G = G
+        S1, W1 = make_block(G, lanes, self.n_e, st.spec.state_size, st.tol[0], st.tol[1])
+        S1.next_alloc[:] = t0
+        S1.k[0] = k
+        self._observe_fn(S1, W1, G, self.n_p, self.n_e, k)
+        S, W = st.S, st.W
+        for name, new in zip(S1._fields, S1, strict=True):
+            if name not in _BLOCK_STATE:
+                getattr(S, name)[..., lanes] = new
+        for name, new in zip(W1._fields, W1, strict=True):
+            if name not in _BLOCK_WORK:
+                getattr(W, name)[..., lanes] = new
+        W.moving[0] |= W1.moving[0]
+        W.pseen[:] |= W1.pseen  # "in some lane": the block's lanes or the new ones
+        S.k[1] = int(np.count_nonzero(S.active))
+        self.seeds[lanes] = seeds
+        self.k0[lanes] = k
+        self.steps[lanes] = 0
+        self._flags_seen[lanes] = False
+        self.baseline_k = -1
+        self._update_flags()
+
+    @property
+    def _st(self) -> Stepper:
+        if self.stepper is None:
+            raise ParameterError("call reset() before stepping or observing the environment")
+        return self.stepper
+
+    def games(self, lanes=None) -> list[Scenario]:
+        """The concrete games now in the lanes (the realised scenarios)."""
+        lanes = range(self.num_envs) if lanes is None else lanes
+        return [self.template.realize(int(self.seeds[b])) for b in lanes]
+
+    # ------------------------------------------------------------------ stepping
+
+    def baseline(self) -> np.ndarray:
+        """What the scenario's laws command now, ``(B, R, 2)`` (m/s, before the speed
+        limit): the controller kind for the pursuers, the motions for the evaders."""
+        st = self._st
+        if self.baseline_k != st.k:
+            self._baseline = np.ascontiguousarray(st.commands().transpose(2, 0, 1))
+            self.baseline_k = st.k
+        return self._baseline
+
+    def step(self, commands: np.ndarray) -> None:
+        """Advance every lane by one step, the learners holding ``commands``
+        ``(B, L, 2)`` (m/s; the speed limit applies), ``L = len(learners)``."""
+        st = self._st
+        u = np.asarray(commands, dtype=np.float64)
+        n_l = self.learners.size
+        if u.shape != (self.num_envs, n_l, 2):
+            raise ParameterError(
+                f"commands must have shape (B, learners, 2) = ({self.num_envs}, {n_l}, 2), got {u.shape}"
+            )
+        if not np.isfinite(u).all():
+            raise ParameterError("commands must be finite (m/s)")
+        full = np.zeros((self.n_r, 2, self.num_envs))
+        full[self.learners] = u.transpose(1, 2, 0)
+        if n_l == self.n_r:
+            st.advance(full, self.frame_skip)
+        else:
+            st.advance(full, self.frame_skip, given=self.given)
+        self.steps += 1
+        self.baseline_k = -1
+        self._update_flags()
+
+    # ------------------------------------------------------------------ what the games show
+
+    def time(self) -> np.ndarray:
+        """Each game's own time (s), ``(B,)``."""
+        return (self._st.k - self.k0) * self.dt
+
+    def _update_flags(self) -> None:
+        S = self._st.S
+        t_now = self._st.k * self.dt
+        # encircled now: the last sample outside the tolerances lies before this one
+        self.encircled = (S.last_out < t_now) & S.active
+        ct = S.contact_t
+        self.captured = np.isfinite(ct[1])
+        self.collided = np.isfinite(ct[0]) | np.isfinite(ct[2])
+        self.diverged = ~S.active
+
+    def native_state(self) -> np.ndarray:
+        """Native robot states, ``(B, R, 6)`` (see :mod:`mesc.robot`)."""
+        S = self._st.S
+        return np.stack([S.x, S.y, S.th, S.q3, S.q4, S.q5], axis=-1).transpose(1, 0, 2)
+
+    def named_state(self) -> dict[str, np.ndarray]:
+        """Robot states as named arrays ``(B, R)``: x, y, theta, v, omega, vx, vy."""
+        st = self._st
+        return from_native(
+            self.native_state(), st.W.P[ROW.axle_offset][:, None], st.batch.simulation.model
+        )
+
+    def obstacles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacle centres ``(B, K, 2)`` (m) now and radii ``(B, K)`` (m)."""
+        S, W = self._st.S, self._st.W
+        return np.stack([S.ox.T, S.oy.T], axis=-1), W.orad.T
+
+    def groups(self) -> np.ndarray:
+        """Evader index each pursuer chases now, ``(B, P)``."""
+        return self._st.S.grp.T
+
+    def formation_errors(self) -> np.ndarray:
+        """Each pursuer's formation error (m), ``(B, P)``: ``|d_target - delta_it|`` plus
+        ``|d_nearest fellow - delta_ij|`` where it has fellows (as
+        :func:`mesc.metrics.formation_errors`)."""
+        st = self._st
+        err = np.empty((self.num_envs, self.n_p))
+        _formation(st.S.x, st.S.y, st.S.grp, st.W.P[ROW.delta_it], st.W.P[ROW.delta_ij], err)
+        return err
+
+    def outcome(self) -> dict[str, np.ndarray]:
+        """Rewards ``(B, R)`` of this step, and terminated, truncated ``(B,)``.
+
+        Call once after each :meth:`step` (the one-off rewards are paid on the step the
+        event is first seen)."""
+        r = self.rewards
+        err = self.formation_errors()
+        q = err / (err + self.length_scale)
+        win = self.encircled | self.captured
+        new = np.stack([win, self.collided, self.diverged], axis=1) & ~self._flags_seen
+        self._flags_seen |= new
+        new_win, new_col = new[:, 0], new[:, 1]
+        rew = np.empty((self.num_envs, self.n_r))
+        _rewards(
+            q,
+            self._st.S.grp,
+            new_win,
+            new_col,
+            r.formation / self.max_cycles,
+            r.encircle,
+            r.collision,
+            rew,
+        )
+        term = self.diverged.copy()
+        if self.terminate_on_encircle:
+            term |= win
+        if self.terminate_on_collision:
+            term |= self.collided
+        trunc = (self.steps >= self.max_cycles) & ~term
+        return {"rewards": rew, "terminated": term, "truncated": trunc}
+
+    def metrics(self, lane: int) -> dict:
+        """The game metrics of lane ``lane`` so far (the keys of ``metrics.json``), on the
+        game's own clock."""
+        from ..engine import Result
+        from ..metrics import game_metrics
+
+        st = self._st
+        out = st.outputs()
+        t0 = self.k0[lane] * self.dt
+        one = {name: np.asarray(v)[lane : lane + 1].copy() for name, v in out.items()}
+        for name in ("minima_t", "contact_t", "fail_time"):
+            one[name] = one[name] - t0
+        for name in ("encircle_t", "encircle_t_evader"):
+            one[name] = np.where(one[name] >= t0, one[name] - t0, one[name])
+        batch = Batch.from_scenarios(self.games([lane]))
+        empty = np.zeros((1, 0, self.n_r, 6))
+        res = Result(
+            t=np.zeros(0), state=empty, command=empty[..., :2], torque=empty[..., :2],
+            batch=batch, encircle_tolerance=self.tol,
+            group=np.zeros((1, 0, self.n_p), dtype=np.int64),
+            obstacles=np.zeros((1, 0, self.n_o, 2)), **one,
+        )  # fmt: skip
+        m = game_metrics(res)
+        m["duration_s"] = float(self.time()[lane])
+        return m
+
+
+@jit
+def _rewards(q, grp, new_win, new_col, w_dense, w_win, w_col, rew):
+    """Rewards ``rew`` (B, R) from the pursuers' ``q`` (B, P) and the one-off events (B,)."""
+    nb, n_r = rew.shape
+    n_p = q.shape[1]
+    for b in range(nb):
+        one = w_win * new_win[b] - w_col * new_col[b]
+        for i in range(n_p):
+            rew[b, i] = -w_dense * q[b, i] + one
+        for e in range(n_r - n_p):
+            s = 0.0
+            n = 0
+            for i in range(n_p):
+                if grp[i, b] == e:
+                    s += q[b, i]
+                    n += 1
+            mean = -w_dense * s / n if n > 0 else 0.0
+            rew[b, n_p + e] = -(mean + one)
+
+
+@jit
+def _formation(x, y, grp, d_it, d_ij, err):
+    """Formation errors ``err`` (B, P) of the block's games (m)."""
+    n_p, nb = grp.shape
+    for b in range(nb):
+        for i in range(n_p):
+            t = n_p + grp[i, b]
+            dx = x[i, b] - x[t, b]
+            dy = y[i, b] - y[t, b]
+            e = abs(math.sqrt(dx * dx + dy * dy) - d_it[b])
+            near = math.inf
+            for j in range(n_p):
+                if j != i and grp[j, b] == grp[i, b]:
+                    dx = x[i, b] - x[j, b]
+                    dy = y[i, b] - y[j, b]
+                    near = min(near, math.sqrt(dx * dx + dy * dy))
+            if near < math.inf:
+                e += abs(near - d_ij[b])
+            err[b, i] = e
+
+
+def _count(n) -> bool:
+    return bool(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1)
+
+
+def _fit(G, sub):
+    """``G`` with room for the games ``sub`` (more schedule segments or waypoints: the
+    arrays grow, padded as :class:`mesc.world.Batch` pads them)."""
+    grow = {}
+    pads = {"sched_t": np.inf}
+    for name in ("mwps", "sched_t", "sched_v"):
+        a, b = getattr(G, name), getattr(sub, name)
+        if b.shape[2] > a.shape[2]:
+            shape = list(a.shape)
+            shape[2] = b.shape[2]
+            big = np.full(shape, pads.get(name, 0.0))
+            big[:, :, : a.shape[2]] = a
+            grow[name] = big
+        if b.shape[2] < a.shape[2]:
+            shape = list(b.shape)
+            shape[2] = a.shape[2]
+            pad = np.full(shape, pads.get(name, 0.0))
+            pad[:, :, : b.shape[2]] = b
+            sub = sub._replace(**{name: pad})
+    if sub.kparams.shape[1] != G.kparams.shape[1]:  # one kind per block: cannot happen
+        raise ParameterError("a restarted game has other controller parameters than its block")
+    return (G._replace(**grow) if grow else G), sub

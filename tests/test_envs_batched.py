@@ -1,0 +1,266 @@
+"""Batched environments over the compiled driver: exactness against ``simulate`` and against
+single environments, Gymnasium / PettingZoo / SB3 checks, roles, seeding, pickling."""
+
+from __future__ import annotations
+
+import gc
+import pickle
+import warnings
+import weakref
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pettingzoo")
+gym = pytest.importorskip("gymnasium")
+
+import mesc  # noqa: E402
+import mesc.envs as me  # noqa: E402
+from mesc.allocation import Allocation  # noqa: E402
+from mesc.controllers import kinds  # noqa: E402
+from mesc.envs.batched import GameBatch, default_scenario  # noqa: E402
+from mesc.world import Evader, Schedule  # noqa: E402
+
+
+def _bits(x) -> np.ndarray:
+    x = np.ascontiguousarray(x)
+    return x.view(np.uint64) if x.dtype == np.float64 else x
+
+
+def _short(sc, seconds: float):
+    return sc.replace(simulation=sc.simulation.replace(duration=seconds, record_every=0))
+
+
+def _final(sc, seconds: float) -> np.ndarray:
+    return mesc.simulate(_short(sc, seconds), record_every=0, check=False).final_state[0]
+
+
+def test_a_batch_without_learners_is_simulate_also_in_a_restarted_lane():
+    """No learner: every robot on the scenario's laws at every sample, so a lane is
+    ``simulate`` bit for bit; a lane restarted mid-block (its game starting at the block's
+    sample 210) too, with its metric times on the game's own clock."""
+    tpl = default_scenario()
+    gb = GameBatch(tpl, 3, learners=[], frame_skip=7)
+    gb.reset([0, 1, 2])
+    none = np.zeros((3, 0, 2))
+    for _ in range(30):
+        gb.step(none)
+    gb.reset_lanes([1], [5])
+    for _ in range(40):
+        gb.step(none)
+    st = gb.native_state()
+    np.testing.assert_array_equal(_bits(st[0]), _bits(_final(tpl.realize(0), 70 * 7 * gb.dt)))
+    np.testing.assert_array_equal(_bits(st[2]), _bits(_final(tpl.realize(2), 70 * 7 * gb.dt)))
+    alone = mesc.simulate(_short(tpl.realize(5), 40 * 7 * gb.dt), record_every=0, check=False)
+    np.testing.assert_array_equal(_bits(st[1]), _bits(alone.final_state[0]))
+    m = gb.metrics(1)
+    ref = mesc.game_metrics(alone)
+    assert m["min_pursuer_obstacle_m"] == ref["min_pursuer_obstacle_m"]
+    assert m["min_pursuer_evader_m"] == ref["min_pursuer_evader_m"]
+    assert gb.time()[1] == pytest.approx(40 * 7 * gb.dt) and gb.time()[0] == pytest.approx(
+        70 * 7 * gb.dt
+    )
+
+
+@pytest.mark.parametrize("kind", kinds())
+def test_evader_learner_against_every_kind_is_simulate(kind):
+    """The learner is the evader; the pursuers run the registered kind ``kind`` through the
+    driver at every 5 ms sample (not replaced by another law): an evader action that equals
+    the scenario's constant velocity gives ``simulate``'s game bit for bit."""
+    vel = (0.5 * 2.5, 0.25 * 2.5)  # action (0.5, 0.25) times the 2.5 m/s limit, exact
+    base = default_scenario()
+    base = base.replace(evaders=(Evader(base.evaders[0].position, Schedule.constant(vel)),))
+    env = me.PursuitVectorEnv(2, base, role="evader", opponent=kind, frame_skip=10)
+    env.reset(seed=[3, 4])
+    for _ in range(25):
+        _, _, term, trunc, _ = env.step(np.tile(np.array([0.5, 0.25], np.float32), (2, 1)))
+        assert not (term.any() or trunc.any())
+    game = base.replace(controller=base.controller.replace(kind=kind))
+    for lane, seed in enumerate((3, 4)):
+        np.testing.assert_array_equal(
+            _bits(env.game.native_state()[lane]),
+            _bits(_final(game.realize(seed), 250 * base.simulation.dt)),
+        )
+
+
+def test_balanced_allocation_in_a_batch_is_simulate():
+    from mesc.world import Pursuer
+
+    sc = mesc.Scenario(
+        pursuers=tuple(Pursuer(p) for p in ((0.0, 0.0), (-4.0, 3.0), (3.0, -6.0), (8.0, -2.0))),
+        evaders=(
+            Evader((6.0, 6.0), Schedule.constant((0.5, 0.2))),
+            Evader((10.0, -8.0), Schedule.constant((0.3, -0.4))),
+        ),
+        allocation=Allocation("balanced", period=0.5),
+        simulation=mesc.SimulationParams(duration=3.0, record_every=0),
+    )
+    gb = GameBatch(sc, 2, learners=[], frame_skip=5)
+    gb.reset([0, 0])
+    for _ in range(40):
+        gb.step(np.zeros((2, 0, 2)))
+    gb.reset_lanes([1], [0])  # restarted at t = 1 s: its allocations follow its own clock
+    for _ in range(80):
+        gb.step(np.zeros((2, 0, 2)))
+    np.testing.assert_array_equal(
+        _bits(gb.native_state()[0]), _bits(_final(sc, 120 * 5 * sc.simulation.dt))
+    )
+    np.testing.assert_array_equal(
+        _bits(gb.native_state()[1]), _bits(_final(sc, 80 * 5 * sc.simulation.dt))
+    )
+
+
+@pytest.mark.parametrize("role", ["pursuer", "evader"])
+def test_make_vec_gives_the_numbers_of_single_envs_with_the_same_seeds(role):
+    """The Gymnasium vector-env check: ``make_vec(vector_entry_point)`` against a
+    ``SyncVectorEnv`` of single environments, the same seeds and actions, through several
+    next-step autoresets (episodes of 12 steps, contacts ending some earlier)."""
+    kw = dict(role=role, frame_skip=5, max_cycles=12)
+    vec = gym.make_vec("mesc/Pursuit-v0", num_envs=3, vectorization_mode="vector_entry_point", **kw)
+    ref = gym.make_vec("mesc/Pursuit-v0", num_envs=3, vectorization_mode="sync", **kw)
+    assert isinstance(vec.unwrapped, me.PursuitVectorEnv)
+    assert vec.metadata["autoreset_mode"] == ref.metadata["autoreset_mode"]
+    assert vec.single_observation_space == ref.single_observation_space
+    o1, _ = vec.reset(seed=11)
+    o2, _ = ref.reset(seed=11)
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(40):
+        a = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+        s1, s2 = vec.step(a), ref.step(a)
+        for x, y in zip(s1[:4], s2[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        ends += int(s1[2].sum() + s1[3].sum())
+    assert ends >= 6  # the check went through restarts
+    vec.close()
+    ref.close()
+
+
+def test_gymnasium_and_sb3_checks_without_warnings():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("mesc/Pursuit-v0", role="evader")
+    assert env.spec.max_episode_steps == 1000
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=False)
+    sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3.check_env(env.unwrapped, warn=True)
+
+
+def test_pettingzoo_api_seed_state_and_render_tests():
+    from pettingzoo.test import parallel_api_test, parallel_seed_test, render_test, state_test
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    parallel_api_test(me.parallel_env(frame_skip=20), num_cycles=200)
+    parallel_seed_test(lambda: me.parallel_env(frame_skip=20), num_cycles=50)
+    state_test(parallel_to_aec(me.parallel_env(frame_skip=20)), me.parallel_env(frame_skip=20))
+    render_test(
+        lambda render_mode=None: parallel_to_aec(
+            me.parallel_env(frame_skip=20, render_mode=render_mode)
+        )
+    )
+    assert "human" not in me.parallel_env().metadata["render_modes"] or __import__(
+        "os"
+    ).environ.get("DISPLAY")
+
+
+def test_spaces_are_float32_bounded_and_observations_inside():
+    env = me.BatchedParallelEnv(num_envs=16, frame_skip=20)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        for a, o in obs.items():
+            sp = env.observation_space(a)
+            assert (
+                sp.dtype == np.float32 and np.isfinite(sp.low).all() and np.isfinite(sp.high).all()
+            )
+            assert o.dtype == np.float32 and all(sp.contains(x) for x in o)
+        obs, rew, *_ = env.step({a: rng.uniform(-1, 1, (16, 2)) for a in env.agents})
+        for r in rew.values():  # dense terms are at most 1/max_cycles a step
+            assert np.all(np.abs(r) <= 1.0 / env.game.max_cycles + 2.0)
+    assert env.action_space("pursuer_0").dtype == np.float32
+    assert env.state().shape == (16, env.state_space.shape[0])
+
+
+def test_unseeded_reset_draws_a_new_game_and_seeded_reset_replays():
+    env = me.parallel_env()
+    a, _ = env.reset(seed=7)
+    b, _ = env.reset()
+    c, _ = env.reset(seed=7)
+    assert not np.array_equal(a["pursuer_0"], b["pursuer_0"])
+    np.testing.assert_array_equal(a["pursuer_0"], c["pursuer_0"])
+    d, _ = env.reset()
+    np.testing.assert_array_equal(b["pursuer_0"], d["pursuer_0"])  # the generator's next game
+
+
+def test_envs_pickle_and_continue_the_same_game():
+    env = me.parallel_env(frame_skip=10)
+    env.reset(seed=2)
+    act = {a: np.full(2, 0.3, np.float32) for a in env.agents}
+    for _ in range(5):
+        env.step(act)
+    twin = pickle.loads(pickle.dumps(env))
+    o1 = env.step(act)[0]
+    o2 = twin.step(act)[0]
+    for a in o1:
+        np.testing.assert_array_equal(o1[a], o2[a])
+    vec = me.PursuitVectorEnv(4)
+    vec.reset(seed=0)
+    pickle.loads(pickle.dumps(vec))
+
+
+def test_deleted_envs_are_freed():
+    env = me.parallel_env()
+    env.observation_space("pursuer_0")
+    ref = weakref.ref(env)
+    del env
+    gc.collect()
+    assert ref() is None
+
+
+def test_bad_input_raises_mesc_errors():
+    with pytest.raises(mesc.ParameterError, match="num_envs"):
+        me.BatchedParallelEnv(num_envs=0)
+    with pytest.raises(mesc.ParameterError, match="opponent"):
+        me.PursuitVectorEnv(2, role="evader", opponent="no_such_law")
+    with pytest.raises(mesc.ParameterError, match="role"):
+        me.PursuitVectorEnv(2, role="referee")
+    with pytest.raises(mesc.ParameterError, match="learner"):
+        me.PursuitVectorEnv(2, role="evader", learner=1)
+    env = me.PursuitVectorEnv(2)
+    with pytest.raises(mesc.ParameterError, match="reset"):
+        env.step(np.zeros((2, 2)))
+    env.reset(seed=0)
+    with pytest.raises(mesc.ParameterError, match="finite"):
+        env.step(np.array([[np.nan, 0.0], [0.0, 0.0]]))
+    with pytest.raises(mesc.ParameterError, match="seeds"):
+        env.reset(seed=[1])
+
+
+def test_pursuer_learner_among_kind_teammates_and_flee_opponent():
+    env = me.PursuitVectorEnv(3, role="pursuer", learner=1, opponent="flee", frame_skip=20)
+    obs, _ = env.reset(seed=0)
+    assert env.robot == 1 and obs.shape == (3, env.single_observation_space.shape[0])
+    for _ in range(10):
+        obs, rew, term, trunc, info = env.step(env.action_space.sample())
+    assert np.isfinite(rew).all() and info["t"].shape == (3,)
+
+
+def test_env_bench_measures_every_size_and_the_single_env():
+    from mesc.bench import format_env_bench, run_env_bench
+
+    r = run_env_bench(sizes=(1, 8), seconds=0.05)
+    assert [(row["num_envs"], row["frame_skip"]) for row in r["rows"]] == [
+        (1, 1),
+        (8, 1),
+        (1, 10),
+        (8, 10),
+    ]
+    assert all(row["env_steps_per_s"] > 0 and 0 < row["driver_share"] for row in r["rows"])
+    assert r["single_env_steps_per_s"] > 0 and r["vmas_env_steps_per_s"] == {}
+    table = format_env_bench(r)
+    assert "make_vec('mesc/Pursuit-v0') | 8 | 10 |" in table and "parallel_env" in table
