@@ -198,3 +198,162 @@ def _wide_rows(r: dict) -> list[str]:
         f"| ratio (lane-major 512-bit / plain Python) | {ratio:.0f}x | against the plain-Python "
         "rate above |",
     ]
+
+
+# ---------------------------------------------------------------- environments (--envs)
+
+#: Batch sizes of ``mesc bench --envs``.
+ENV_SIZES = (1, 64, 1024, 4096)
+
+
+def _vector_env(num_envs: int, frame_skip: int, controller: str):
+    import gymnasium as gym
+
+    from . import envs  # noqa: F401 - registers mesc/Pursuit-v0
+
+    return gym.make_vec(
+        "mesc/Pursuit-v0", num_envs=num_envs, vectorization_mode="vector_entry_point",
+        role="evader", opponent=controller, frame_skip=frame_skip,
+    )  # fmt: skip
+
+
+def env_rate(
+    num_envs: int, frame_skip: int, seconds: float = 2.0, controller: str = "modified"
+) -> dict:
+    """Env-steps/s of ``gymnasium.make_vec("mesc/Pursuit-v0", num_envs=B)`` (an evader
+    learner against pursuers on ``controller``) with uniform random actions, and the share
+    of a step spent in the compiled driver.
+
+    Steps for about ``seconds`` after a warm-up; an env-step is one step of one game
+    (``frame_skip`` samples of 5 ms).  The driver's share is the time of
+    :meth:`mesc.driver.Stepper.advance` over the same number of steps, with the same
+    commands, divided by the time of the environment steps."""
+    import numpy as np
+
+    env = _vector_env(num_envs, frame_skip, controller)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1.0, 1.0, size=(64, num_envs, 2)).astype(np.float32)
+    for i in range(3):
+        env.step(acts[i])
+    n, t_env = 0, 0.0
+    while t_env < seconds:
+        t0 = time.perf_counter()
+        for i in range(10):
+            env.step(acts[(n + i) % 64])
+        t_env += time.perf_counter() - t0
+        n += 10
+    game = env.unwrapped.game
+    st = game.stepper
+    full = np.zeros((game.n_r, 2, num_envs))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        st.advance(full, frame_skip, given=game.given)
+    t_drv = time.perf_counter() - t0
+    env.close()
+    return {
+        "num_envs": num_envs,
+        "frame_skip": frame_skip,
+        "steps": n,
+        "env_steps_per_s": num_envs * n / t_env,
+        "driver_share": t_drv / t_env,
+    }
+
+
+def single_env_rate(frame_skip: int = 1, seconds: float = 2.0) -> float:
+    """Env-steps/s of the single-game PettingZoo environment (every agent acting, uniform
+    random actions)."""
+    import numpy as np
+
+    from .envs import parallel_env
+
+    env = parallel_env(frame_skip=frame_skip)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    n, t = 0, 0.0
+    while t < seconds:
+        t0 = time.perf_counter()
+        for _ in range(20):
+            if not env.agents:
+                env.reset()
+            env.step({a: rng.uniform(-1.0, 1.0, 2).astype(np.float32) for a in env.agents})
+        t += time.perf_counter() - t0
+        n += 20
+    return n / t
+
+
+def vmas_rate(
+    python: str, num_envs: int, frame_skip: int = 1, seconds: float = 2.0
+) -> float | None:
+    """Env-steps/s of VMAS ``simple_tag`` on CPU at ``num_envs`` (random actions), measured
+    by ``benchmarks/bench_vmas.py`` in the Python ``python`` of the benchmark's own
+    environment (VMAS and torch are no dependencies of mesc); None if it fails."""
+    import json
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_vmas.py"
+    if not script.exists():
+        return None
+    try:
+        out = subprocess.run(
+            [python, str(script), "--num-envs", str(num_envs), "--seconds", str(seconds)],
+            capture_output=True, text=True, check=True, timeout=600,
+        )  # fmt: skip
+        return float(json.loads(out.stdout.strip().splitlines()[-1])["env_steps_per_s"])
+    except (OSError, subprocess.SubprocessError, ValueError, KeyError, IndexError):
+        return None
+
+
+def run_env_bench(
+    sizes=ENV_SIZES,
+    seconds: float = 2.0,
+    controller: str = "modified",
+    vmas_python: str | None = None,
+) -> dict:
+    """``mesc bench --envs``: env-steps/s of the batched environment at each B in ``sizes``
+    with one 5 ms sample per step (``frame_skip=1``) and at the default decision period
+    (``frame_skip=10``), of the single PettingZoo environment, and of VMAS ``simple_tag``
+    (where ``vmas_python`` is given), all in this run."""
+    import numba
+
+    t0 = time.perf_counter()
+    _vector_env(1, 1, controller).reset(seed=0)  # compile or load the cache
+    first = time.perf_counter() - t0
+    rows = [env_rate(b, fs, seconds, controller) for fs in (1, 10) for b in sizes]
+    single = single_env_rate(1, seconds)
+    vmas = {b: vmas_rate(vmas_python, b, 1, seconds) for b in sizes} if vmas_python else {}
+    return {
+        "game": "default env game (PEG_random, all starts drawn): 3 pursuers on the controller "
+        "kind, 1 learning evader, 10 obstacles, dt 5 ms, full model",
+        "controller": controller,
+        "rows": rows,
+        "single_env_steps_per_s": single,
+        "vmas_env_steps_per_s": vmas,
+        "first_call_s": first,
+        "threads": numba.get_num_threads(),
+        "cpus": os.cpu_count(),
+    }
+
+
+def format_env_bench(r: dict) -> str:
+    """The environment benchmark as a small table."""
+    lines = [
+        f"game: {r['game']}, controller kind {r['controller']!r}",
+        f"threads: {r['threads']} (cpus: {r['cpus']}); an env-step is one step of one game",
+        "| environment | B | frame_skip | env-steps/s | compiled driver share of a step | vs VMAS simple_tag |",
+        "|---|---|---|---|---|---|",
+    ]
+    vmas = r.get("vmas_env_steps_per_s") or {}
+    for row in r["rows"]:
+        v = vmas.get(row["num_envs"]) if row["frame_skip"] == 1 else None
+        lines.append(
+            f"| make_vec('mesc/Pursuit-v0') | {row['num_envs']} | {row['frame_skip']} | "
+            f"{row['env_steps_per_s']:,.0f} | {100 * row['driver_share']:.0f} % | "
+            + (f"{row['env_steps_per_s'] / v:.1f}x ({v:,.0f}/s) |" if v else "– |")
+        )
+    lines.append(
+        f"| parallel_env (PettingZoo, one game, every agent acting) | 1 | 1 | "
+        f"{r['single_env_steps_per_s']:,.0f} | – | – |"
+    )
+    lines.append(f"first call (compile or cache load): {r['first_call_s']:.1f} s")
+    return "\n".join(lines)

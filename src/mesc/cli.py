@@ -195,6 +195,18 @@ def _build() -> argparse.ArgumentParser:
         metavar="KIND",
         help="controller kind of the games (any registered kind; default: modified)",
     )
+    be.add_argument(
+        "--envs",
+        action="store_true",
+        help="measure env-steps/s of the batched environment (B = 1, 64, 1024, 4096) and of the "
+        "single PettingZoo environment instead (needs mesc[rl]); see docs/envs.md",
+    )
+    be.add_argument(
+        "--vmas-python",
+        metavar="PYTHON",
+        help="with --envs: a Python with VMAS and torch (benchmarks/make_rl_venv.sh) to measure "
+        "VMAS simple_tag at the same B in the same run",
+    )
     return parser
 
 
@@ -372,7 +384,12 @@ def _kind(name: str) -> str:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from .bench import format_bench, run_bench
+    from .bench import format_bench, format_env_bench, run_bench, run_env_bench
+
+    if args.envs:
+        kind = _kind(args.controller)
+        print(format_env_bench(run_env_bench(controller=kind, vmas_python=args.vmas_python)))
+        return 0
 
     print(
         format_bench(
