@@ -1,0 +1,154 @@
+"""Train an evader against MESC pursuers with stable-baselines3 PPO on the batched env.
+
+Needs torch and stable-baselines3 (not dependencies of mesc): ``sh
+benchmarks/make_rl_venv.sh`` builds an environment with both. Usage::
+
+    python examples/train_evader.py --steps 2000000 --num-envs 256 --out results/evader
+    python examples/train_evader.py --smoke          # a few seconds: the test suite runs it
+
+The batched environment (``mesc.envs.PursuitVectorEnv``, ``role="evader"``) steps every
+game in one call; :class:`SB3VecEnv` adapts it to SB3's ``VecEnv`` (same-step autoreset:
+the last observation of a finished game is in ``infos[i]["terminal_observation"]``).
+After training, the policy and the untrained one are evaluated over seeded games:
+escape rate (no encirclement or capture within the episode) and time to encirclement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+import mesc.envs as me
+
+
+class SB3VecEnv(VecEnv):
+    """SB3 ``VecEnv`` over :class:`mesc.envs.PursuitVectorEnv` (same-step autoreset)."""
+
+    def __init__(self, num_envs: int, seed: int = 0, **kwargs) -> None:
+        self.env = me.PursuitVectorEnv(num_envs, **kwargs)
+        self.env.lanes.auto_reset = False  # restarts are done here, in the same step
+        self._seed = seed
+        self._actions = None
+        super().__init__(num_envs, self.env.single_observation_space, self.env.single_action_space)
+
+    def reset(self):
+        obs, _ = self.env.reset(seed=self._seed)
+        self._seed += self.num_envs
+        return obs
+
+    def step_async(self, actions) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        obs, rew, term, trunc, info = self.env.step(self._actions)
+        done = term | trunc
+        infos = [{} for _ in range(self.num_envs)]
+        if done.any():
+            lanes = np.flatnonzero(done)
+            for b in lanes:
+                infos[b]["terminal_observation"] = obs[b].copy()
+                infos[b]["TimeLimit.truncated"] = bool(trunc[b] and not term[b])
+                infos[b]["escaped"] = not bool(info["encircled"][b] or info["captured"][b])
+                infos[b]["t"] = float(info["t"][b])
+            self.env.lanes.reset_at(lanes)
+            obs = self.env._obs()
+        return obs, rew.astype(np.float32), done, infos
+
+    def close(self) -> None:
+        self.env.close()
+
+    def get_attr(self, attr_name, indices=None):
+        return [getattr(self.env, attr_name)] * len(self._idx(indices))
+
+    def set_attr(self, attr_name, value, indices=None) -> None:
+        setattr(self.env, attr_name, value)
+
+    def env_method(self, method_name, *args, indices=None, **kwargs):
+        return [getattr(self.env, method_name)(*args, **kwargs)] * len(self._idx(indices))
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False] * len(self._idx(indices))
+
+    def _idx(self, indices):
+        if indices is None:
+            return range(self.num_envs)
+        return [indices] if isinstance(indices, int) else list(indices)
+
+
+def evaluate(policy, games: int, seed: int, **kwargs) -> dict:
+    """Escape rate and time to encirclement over ``games`` seeded games (``policy(obs)`` ->
+    actions ``(B, 2)``), with 95 % Wilson intervals for the rate."""
+    env = me.PursuitVectorEnv(games, **kwargs)
+    env.lanes.auto_reset = False
+    obs, _ = env.reset(seed=seed)
+    live = np.ones(games, dtype=bool)
+    caught_t = np.full(games, np.nan)
+    while live.any():
+        obs, _, term, trunc, info = env.step(policy(obs))
+        won = (info["encircled"] | info["captured"]) & live
+        caught_t[won] = info["t"][won]
+        live &= ~(term | trunc)
+    esc = float(np.mean(np.isnan(caught_t)))
+    z = 1.96
+    n = games
+    centre = (esc + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(esc * (1 - esc) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    t = caught_t[np.isfinite(caught_t)]
+    return {
+        "games": games,
+        "escape_rate": esc,
+        "escape_rate_ci95": [centre - half, centre + half],
+        "mean_time_to_capture_s": float(t.mean()) if t.size else None,
+    }
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=2_000_000, help="env-steps of training")
+    ap.add_argument("--num-envs", type=int, default=256)
+    ap.add_argument("--eval-games", type=int, default=1000)
+    ap.add_argument("--opponent", default="mesc", help="controller kind of the pursuers")
+    ap.add_argument("--out", default="results/train_evader")
+    ap.add_argument("--smoke", action="store_true", help="a few seconds, for the tests")
+    args = ap.parse_args(argv)
+    from stable_baselines3 import PPO
+
+    kw = dict(role="evader", opponent=args.opponent, frame_skip=10)
+    if args.smoke:
+        args.steps, args.num_envs, args.eval_games = 512, 16, 16
+        kw["max_cycles"] = 20
+    venv = SB3VecEnv(args.num_envs, seed=0, **kw)
+    n_steps = 16 if args.smoke else 64
+    model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=min(4096, n_steps * args.num_envs),
+                n_epochs=2 if args.smoke else 5, learning_rate=3e-4, gamma=0.995, verbose=0, seed=0)  # fmt: skip
+    untrained = evaluate(
+        lambda o: model.predict(o, deterministic=True)[0], args.eval_games, 10_000, **kw
+    )
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=args.steps)
+    train_s = time.perf_counter() - t0
+    trained = evaluate(
+        lambda o: model.predict(o, deterministic=True)[0], args.eval_games, 10_000, **kw
+    )
+    result = {
+        "train_s": train_s,
+        "env_steps": args.steps,
+        "untrained": untrained,
+        "trained": trained,
+    }
+    if not args.smoke:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        model.save(out / "ppo_evader")
+        (out / "result.json").write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2))
+    return result
+
+
+if __name__ == "__main__":
+    main()
