@@ -34,6 +34,8 @@ class SB3VecEnv(VecEnv):
         self.env.lanes.auto_reset = False  # restarts are done here, in the same step
         self._seed = seed
         self._actions = None
+        self._ret = np.zeros(num_envs)
+        self._len = np.zeros(num_envs, dtype=np.int64)
         super().__init__(num_envs, self.env.single_observation_space, self.env.single_action_space)
 
     def reset(self):
@@ -47,7 +49,9 @@ class SB3VecEnv(VecEnv):
     def step_wait(self):
         obs, rew, term, trunc, info = self.env.step(self._actions)
         done = term | trunc
-        infos = [{} for _ in range(self.num_envs)]
+        self._ret += rew
+        self._len += 1
+        infos: list[dict] = [{} for _ in range(self.num_envs)]
         if done.any():
             lanes = np.flatnonzero(done)
             for b in lanes:
@@ -55,6 +59,9 @@ class SB3VecEnv(VecEnv):
                 infos[b]["TimeLimit.truncated"] = bool(trunc[b] and not term[b])
                 infos[b]["escaped"] = not bool(info["encircled"][b] or info["captured"][b])
                 infos[b]["t"] = float(info["t"][b])
+                infos[b]["episode"] = {"r": float(self._ret[b]), "l": int(self._len[b]), "t": 0.0}
+            self._ret[lanes] = 0.0
+            self._len[lanes] = 0
             self.env.lanes.reset_at(lanes)
             obs = self.env._obs()
         return obs, rew.astype(np.float32), done, infos
@@ -93,17 +100,48 @@ def evaluate(policy, games: int, seed: int, **kwargs) -> dict:
         won = (info["encircled"] | info["captured"]) & live
         caught_t[won] = info["t"][won]
         live &= ~(term | trunc)
+    return _stats(caught_t)
+
+
+def evaluate_flee(games: int, seed: int, **kwargs) -> dict:
+    """The same statistics for the scenario's evader replaced by the ``Flee`` strategy
+    (``mesc.envs.vector.with_opponent``), every robot on its law: the hand-made baseline."""
+    from mesc.envs.batched import GameBatch, load
+    from mesc.envs.vector import with_opponent
+
+    kw = {k: v for k, v in kwargs.items() if k in ("frame_skip", "max_cycles")}
+    kw.setdefault("max_cycles", 1000)
+    sc = with_opponent(load(None), "pursuer", "flee")
+    sc = with_opponent(sc, "evader", kwargs.get("opponent"))
+    gb = GameBatch(sc, games, learners=[], **kw)
+    gb.reset([seed + i for i in range(games)])  # the games of the seeds the evaluations use
+    live = np.ones(games, dtype=bool)
+    caught_t = np.full(games, np.nan)
+    while live.any():
+        gb.step(np.zeros((games, 0, 2)))
+        out = gb.outcome()
+        won = (gb.encircled | gb.captured) & live
+        caught_t[won] = gb.time()[won]
+        live &= ~(out["terminated"] | out["truncated"])
+    return _stats(caught_t)
+
+
+def _stats(caught_t: np.ndarray) -> dict:
+    n = caught_t.size
     esc = float(np.mean(np.isnan(caught_t)))
     z = 1.96
-    n = games
     centre = (esc + z * z / (2 * n)) / (1 + z * z / n)
     half = z * np.sqrt(esc * (1 - esc) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     t = caught_t[np.isfinite(caught_t)]
+    sem = float(t.std(ddof=1) / np.sqrt(t.size)) if t.size > 1 else None
     return {
-        "games": games,
+        "games": n,
         "escape_rate": esc,
         "escape_rate_ci95": [centre - half, centre + half],
         "mean_time_to_capture_s": float(t.mean()) if t.size else None,
+        "mean_time_to_capture_ci95_s": [float(t.mean()) - 1.96 * sem, float(t.mean()) + 1.96 * sem]
+        if sem
+        else None,
     }
 
 
@@ -129,23 +167,65 @@ def main(argv=None) -> dict:
     untrained = evaluate(
         lambda o: model.predict(o, deterministic=True)[0], args.eval_games, 10_000, **kw
     )
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    curve: list[tuple[int, float, float]] = []
+
+    class Curve(BaseCallback):
+        """Mean return and escape share of the episodes ended in each rollout."""
+
+        def _on_rollout_start(self) -> None:
+            self._eps: list = []
+
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "episode" in info:
+                    self._eps.append((info["episode"]["r"], info["escaped"]))
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self._eps:
+                r, e = zip(*self._eps, strict=True)
+                curve.append((self.num_timesteps, float(np.mean(r)), float(np.mean(e))))
+
     t0 = time.perf_counter()
-    model.learn(total_timesteps=args.steps)
+    model.learn(total_timesteps=args.steps, callback=Curve())
     train_s = time.perf_counter() - t0
     trained = evaluate(
         lambda o: model.predict(o, deterministic=True)[0], args.eval_games, 10_000, **kw
     )
+    flee = evaluate_flee(args.eval_games, 10_000, **kw)
     result = {
         "train_s": train_s,
         "env_steps": args.steps,
         "untrained": untrained,
         "trained": trained,
+        "flee": flee,
+        "curve": curve,
     }
     if not args.smoke:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         model.save(out / "ppo_evader")
         (out / "result.json").write_text(json.dumps(result, indent=2))
+        if curve:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+
+            steps, ret, esc = (np.array(c) for c in zip(*curve, strict=True))
+            fig, ax = plt.subplots(figsize=(6, 3.5), dpi=100)
+            ax.plot(steps, ret, label="mean episode return")
+            ax.set_xlabel("env-steps")
+            ax.set_ylabel("return")
+            ax2 = ax.twinx()
+            ax2.plot(steps, esc, color="tab:orange", label="escape share")
+            ax2.set_ylabel("escape share")
+            ax.set_title(f"PPO evader vs {args.opponent} pursuers")
+            fig.legend(loc="lower right")
+            fig.tight_layout()
+            fig.savefig(out / "learning_curve.png")
     print(json.dumps(result, indent=2))
     return result
 

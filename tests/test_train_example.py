@@ -18,7 +18,7 @@ def test_train_evader_smoke():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out = mod.main(["--smoke"])
-    for key in ("untrained", "trained"):
+    for key in ("untrained", "trained", "flee"):
         assert out[key]["games"] == 16 and 0.0 <= out[key]["escape_rate"] <= 1.0
         lo, hi = out[key]["escape_rate_ci95"]
         assert lo <= out[key]["escape_rate"] <= hi
