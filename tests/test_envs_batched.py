@@ -264,3 +264,33 @@ def test_env_bench_measures_every_size_and_the_single_env():
     assert r["single_env_steps_per_s"] > 0 and r["vmas_env_steps_per_s"] == {}
     table = format_env_bench(r)
     assert "make_vec('mesc/Pursuit-v0') | 8 | 10 |" in table and "parallel_env" in table
+
+
+def test_a_message_announces_the_first_compile(monkeypatch, capsys):
+    from types import SimpleNamespace
+
+    from mesc.envs import lanes
+
+    fake = SimpleNamespace(
+        _cache=SimpleNamespace(_cache_file=SimpleNamespace(_index_path="/nonexistent/x.nbi")),
+        overloads={},
+    )
+    monkeypatch.setattr("mesc.driver.compiled", lambda kind: (None, fake))
+    monkeypatch.setattr(lanes, "_announced", set())
+    lanes.announce_compile("some_kind")
+    lanes.announce_compile("some_kind")  # once per process and kind
+    err = capsys.readouterr().err
+    assert err.count("compiling the simulation driver for controller kind 'some_kind'") == 1
+
+
+def test_torch_tensors_share_the_arrays_memory():
+    torch = pytest.importorskip("torch")
+    env = me.BatchedParallelEnv(num_envs=4, device="cpu", frame_skip=20)
+    obs, _ = env.reset(seed=0)
+    assert all(isinstance(o, torch.Tensor) and o.shape == (4, 62) for o in obs.values())
+    obs, rew, term, trunc, _ = env.step({a: torch.zeros(4, 2) for a in env.agents})
+    assert rew["pursuer_0"].dtype == torch.float64 and term["evader_0"].dtype == torch.bool
+    arr = np.zeros((4, 2), dtype=np.float32)
+    t = env._out(arr)  # the wrapping of every output: no copy
+    arr[1, 1] = 5.0
+    assert t[1, 1].item() == 5.0

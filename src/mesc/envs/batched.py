@@ -259,6 +259,7 @@ class GameBatch:
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self._flags_seen = np.zeros((self.num_envs, 3), dtype=bool)  # encircle/capture, contact
         self.baseline_k = -1
+        self._full = np.zeros((self.n_r, 2, self.num_envs))  # the learners' rows are written
         self._update_flags()
 
     def reset_lanes(self, lanes, seeds) -> None:
@@ -332,7 +333,7 @@ class GameBatch:
             )
         if not np.isfinite(u).all():
             raise ParameterError("commands must be finite (m/s)")
-        full = np.zeros((self.n_r, 2, self.num_envs))
+        full = self._full
         full[self.learners] = u.transpose(1, 2, 0)
         if n_l == self.n_r:
             st.advance(full, self.frame_skip)
@@ -393,30 +394,18 @@ class GameBatch:
 
         Call once after each :meth:`step` (the one-off rewards are paid on the step the
         event is first seen)."""
-        r = self.rewards
-        err = self.formation_errors()
-        q = err / (err + self.length_scale)
-        win = self.encircled | self.captured
-        new = np.stack([win, self.collided, self.diverged], axis=1) & ~self._flags_seen
-        self._flags_seen |= new
-        new_win, new_col = new[:, 0], new[:, 1]
-        rew = np.empty((self.num_envs, self.n_r))
-        _rewards(
-            q,
-            self._st.S.grp,
-            new_win,
-            new_col,
-            r.formation / self.max_cycles,
-            r.encircle,
-            r.collision,
-            rew,
-        )
-        term = self.diverged.copy()
-        if self.terminate_on_encircle:
-            term |= win
-        if self.terminate_on_collision:
-            term |= self.collided
-        trunc = (self.steps >= self.max_cycles) & ~term
+        r, st = self.rewards, self._st
+        S, W = st.S, st.W
+        B = self.num_envs
+        rew = np.empty((B, self.n_r))
+        term = np.empty(B, dtype=np.bool_)
+        trunc = np.empty(B, dtype=np.bool_)
+        _outcome(
+            S.x, S.y, S.grp, W.P[ROW.delta_it], W.P[ROW.delta_ij], self.length_scale,
+            S.last_out, S.active, S.contact_t, st.k * self.dt, self._flags_seen, self.steps,
+            self.max_cycles, r.formation / self.max_cycles, r.encircle, r.collision,
+            self.terminate_on_encircle, self.terminate_on_collision, rew, term, trunc,
+        )  # fmt: skip
         return {"rewards": rew, "terminated": term, "truncated": trunc}
 
     def metrics(self, lane: int) -> dict:
@@ -447,23 +436,50 @@ class GameBatch:
 
 
 @jit
-def _rewards(q, grp, new_win, new_col, w_dense, w_win, w_col, rew):
-    """Rewards ``rew`` (B, R) from the pursuers' ``q`` (B, P) and the one-off events (B,)."""
-    nb, n_r = rew.shape
-    n_p = q.shape[1]
+def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen, steps,
+             max_cycles, w_dense, w_win, w_col, on_win, on_col, rew, term, trunc):  # fmt: skip
+    """One step's rewards ``rew`` (B, R), terminations and truncations (B,) of the block's
+    games (the events first seen now are marked in ``seen`` (B, 3))."""
+    n_p, nb = grp.shape
+    n_r = x.shape[0]
+    q = np.empty(n_p)
     for b in range(nb):
-        one = w_win * new_win[b] - w_col * new_col[b]
+        win = (last_out[b] < t_now and active[b]) or math.isfinite(contact_t[1, b])
+        col = math.isfinite(contact_t[0, b]) or math.isfinite(contact_t[2, b])
+        div = not active[b]
+        new_win = win and not seen[b, 0]
+        new_col = col and not seen[b, 1]
+        seen[b, 0] |= win
+        seen[b, 1] |= col
+        seen[b, 2] |= div
         for i in range(n_p):
-            rew[b, i] = -w_dense * q[b, i] + one
+            t = n_p + grp[i, b]
+            dx = x[i, b] - x[t, b]
+            dy = y[i, b] - y[t, b]
+            e = abs(math.sqrt(dx * dx + dy * dy) - d_it[b])
+            near = math.inf
+            for j in range(n_p):
+                if j != i and grp[j, b] == grp[i, b]:
+                    dx = x[i, b] - x[j, b]
+                    dy = y[i, b] - y[j, b]
+                    near = min(near, math.sqrt(dx * dx + dy * dy))
+            if near < math.inf:
+                e += abs(near - d_ij[b])
+            q[i] = e / (e + L)
+        one = (w_win if new_win else 0.0) - (w_col if new_col else 0.0)
+        for i in range(n_p):
+            rew[b, i] = -w_dense * q[i] + one
         for e in range(n_r - n_p):
             s = 0.0
             n = 0
             for i in range(n_p):
                 if grp[i, b] == e:
-                    s += q[b, i]
+                    s += q[i]
                     n += 1
             mean = -w_dense * s / n if n > 0 else 0.0
             rew[b, n_p + e] = -(mean + one)
+        term[b] = div or (on_win and win) or (on_col and col)
+        trunc[b] = steps[b] >= max_cycles and not term[b]
 
 
 @jit

@@ -11,6 +11,7 @@ observation, a zero reward and no episode end, and ignores its action.
 
 from __future__ import annotations
 
+import os
 import sys
 
 import numpy as np
@@ -33,11 +34,8 @@ def announce_compile(kind: str) -> None:
 
     advance = compiled(kind)[1]
     try:  # numba's cache index of the compiled driver (private attributes: best effort)
-        import os
-
-        cache = advance._cache
-        cached = os.path.exists(os.path.join(cache._cache_path, cache._index_name))
-    except Exception:  # pragma: no cover - another numba version
+        cached = os.path.exists(advance._cache._cache_file._index_path)
+    except AttributeError:  # pragma: no cover - another numba version
         return
     if not cached and not advance.overloads:
         print(
