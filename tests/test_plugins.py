@@ -54,6 +54,17 @@ def probe_target(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
 
 
 PROBE = pairwise_controller("probe", ProbeParams, probe_target)
+
+
+def badsig():  # an entry point that builds its kind when loaded: wrong arguments
+    return pairwise_controller("badsig", ProbeParams, lambda x, y, p: (0.0, 0.0))
+
+
+def nocompile():  # ... and a term numba cannot compile
+    def target(x, y, vx, vy, tx, ty, tvx, tvy, d, t, p):
+        return object(), 0.0
+
+    return pairwise_controller("nocompile", ProbeParams, target)
 """
 
 
@@ -85,6 +96,8 @@ def site(tmp_path_factory):
                 "probe": "mesc_probe_plugin:PROBE",
                 "broken": "mesc_no_such_module:KIND",
                 "misnamed": "mesc_probe_plugin:PROBE",
+                "badsig": "mesc_probe_plugin:badsig",
+                "nocompile": "mesc_probe_plugin:nocompile",
             }
         },
     )
@@ -285,6 +298,8 @@ velocity = [0.5, 0.5]
         ('kind = "khatibb"', "'khatib'"),  # the unknown kind lists the registered ones
         ('kind = "broken"', "mesc_no_such_module"),  # its import fails: named
         ('kind = "misnamed"', "misnamed"),  # its object carries another name
+        ('kind = "badsig"', "`target` must take 11 arguments"),
+        ('kind = "nocompile"', "`target` does not compile"),
     ],
 )
 def test_validate_checks_plugin_fields_from_a_file(site, tmp_path, controller, needle):

@@ -285,6 +285,15 @@ def strategy_of(obj) -> MotionStrategy | None:
     for s in _STRATEGIES.values():
         if type(obj) is s.params:
             return s
+    from .plugins import EVADER_GROUP, entry_points
+
+    # parameters of an installed plug-in made in Python before a scenario named it: load
+    # the plug-ins not loaded yet, then look again
+    unloaded = [n for n in entry_points(EVADER_GROUP) if n not in _STRATEGIES]
+    for name in unloaded:
+        found = strategy_named(name)
+        if type(obj) is found.params:
+            return found
     raise ScenarioError(
         f"`strategy` must be one of the registered strategies "
         f"({', '.join(s.params.__name__ for s in _STRATEGIES.values())}), got {obj!r}"

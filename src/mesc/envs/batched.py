@@ -47,7 +47,7 @@ OPEN_STEPS = 2**62
 _BLOCK_STATE = {"k"}
 #: Work fields that are not per lane (the others, parameters and what the sensing stage
 #: found, are copied lane by lane when a lane restarts).
-_BLOCK_WORK = {"idx", "moving", "pseen", "pos2", "grp1", "alloc"}
+_BLOCK_WORK = {"idx", "moving", "pseen", "pos2", "grp1", "alloc", "imp"}
 #: State fields holding times (s) on the block's clock.
 _TIMES = ("mins_t", "contact_t", "last_out", "last_out_e", "fail_t", "t_end", "next_alloc")
 
@@ -283,6 +283,12 @@ class GameBatch:
         S1.k[0] = k
         self._observe_fn(S1, W1, G, self.n_p, self.n_e, k)
         S, W = st.S, st.W
+        if S1.bufx.shape[0] != S.bufx.shape[0]:
+            raise ParameterError(
+                f"a restarted game's sensing delay needs {S1.bufx.shape[0]} samples of "
+                f"history, the running block keeps {S.bufx.shape[0]}: every game of a batched "
+                "environment must have the same sensing.delay"
+            )
         for name, new in zip(S1._fields, S1, strict=True):
             if name not in _BLOCK_STATE:
                 getattr(S, name)[..., lanes] = new
@@ -290,6 +296,7 @@ class GameBatch:
             if name not in _BLOCK_WORK:
                 getattr(W, name)[..., lanes] = new
         W.moving[0] |= W1.moving[0]
+        W.imp[:] |= W1.imp  # the imperfections some lane has: the block's or the new ones
         W.pseen[:] |= W1.pseen  # "in some lane": the block's lanes or the new ones
         S.k[1] = int(np.count_nonzero(S.active))
         self.seeds[lanes] = seeds
