@@ -576,4 +576,6 @@ def test_realize_with_a_random_section_also_draws_the_walk():
     game = sc.realize(5)
     assert game.random is None and game.evaders[0].strategy is None
     assert len(game.evaders[0].motion.times) == 5
-    assert game.realize(6) == game  # nothing left to draw
+    # nothing left to draw: only the seed, which keys the imperfections' noise, is set
+    again = game.realize(6)
+    assert again.seed == 6 and again.replace(seed=game.seed) == game
