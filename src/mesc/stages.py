@@ -720,10 +720,6 @@ def integrate(S, W, full, euler):
             f, g = wheel_force(
                 S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
             )
-            if dist:  # the random force's generalised force (mesc.imperfections.disturb)
-                on = P[ROW.force_noise, ln] > 0.0
-                f = f + W.fd[r, ln] if on else f
-                g = g + W.gd[r, ln] if on else g
             (
                 W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln],
                 W.big[r, ln],
@@ -732,6 +728,42 @@ def integrate(S, W, full, euler):
                 W.cc[r, ln], W.sn[r, ln], f, g, dt, P[ROW.axle_offset, ln],
                 P[ROW.inv_mass, ln], P[ROW.inv_inertia, ln], full,
             )  # fmt: skip
+    if dist:
+        # the lanes with a random force, again with it: a branch in the loop above keeps the
+        # compiler from vectorising it (the batch rate fell to 0.6 with every game off)
+        for r in range(n_r):
+            for ln in range(nl):
+                if P[ROW.force_noise, ln] > 0.0:
+                    f, g = wheel_force(
+                        S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
+                    )
+                    f = f + W.fd[r, ln]
+                    g = g + W.gd[r, ln]
+                    (
+                        W.n0[r, ln],
+                        W.n1[r, ln],
+                        W.n2[r, ln],
+                        W.n3[r, ln],
+                        W.n4[r, ln],
+                        W.n5[r, ln],
+                        W.big[r, ln],
+                    ) = rk4_step_series(
+                        S.x[r, ln],
+                        S.y[r, ln],
+                        S.th[r, ln],
+                        S.q3[r, ln],
+                        S.q4[r, ln],
+                        S.q5[r, ln],
+                        W.cc[r, ln],
+                        W.sn[r, ln],
+                        f,
+                        g,
+                        dt,
+                        P[ROW.axle_offset, ln],
+                        P[ROW.inv_mass, ln],
+                        P[ROW.inv_inertia, ln],
+                        full,
+                    )
     big = False
     for r in range(n_r):
         for ln in range(nl):
