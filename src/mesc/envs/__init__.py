@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from .batched import GameBatch, Rewards, default_scenario
 from .multiagent import BatchedParallelEnv
-from .parallel import MescParallelEnv, parallel_env
 from .policies import KindPolicy, MescPolicy, MotionPolicy, RandomPolicy, default_policies
 
 __all__ = [
@@ -37,6 +36,12 @@ __all__ = [
 
 
 def __getattr__(name: str):
+    # these import gymnasium / pettingzoo (the extra mesc[rl]): only when asked for, so that
+    # the core package (figures use mesc.envs.render) runs without them
+    if name in ("MescParallelEnv", "parallel_env"):
+        from . import parallel
+
+        return getattr(parallel, name)
     if name == "PursuitEnv":
         from .gym_env import PursuitEnv
 
