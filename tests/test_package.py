@@ -43,3 +43,18 @@ def test_typecheck_and_docs_targets_exist():
     assert "typecheck:" in make and "mypy" in make
     assert "docs:" in make and "mkdocs build --strict" in make
     assert "[tool.mypy]" in (ROOT / "pyproject.toml").read_text()
+
+
+def test_figures_and_the_envs_package_import_without_the_rl_extra():
+    """`make reproduce` installs mesc without `mesc[rl]`: the figures' colours come from
+    mesc.envs.render, which must not pull in PettingZoo or Gymnasium."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['pettingzoo'] = None; sys.modules['gymnasium'] = None; "
+        "import mesc.plotting, mesc.envs; from mesc.envs.render import robot_colors; "
+        "from mesc.envs import GameBatch; print('ok')"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
