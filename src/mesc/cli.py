@@ -532,15 +532,11 @@ def entry() -> None:
     library (a thread or child process being joined) would wait for ever.
     """
     code = main()
-    if code >= 128:
-        timer = threading.Timer(10.0, os._exit, args=(code,))
-        timer.daemon = True
-        timer.start()
-        sys.exit(code)
-    # The work is done and every file is in place: leave without the interpreter's
-    # teardown, in which Arrow's Parquet thread pools may abort the process (SIGABRT,
-    # "terminate called without an active exception", apache/arrow#34314) after a
-    # successful run.
+    # Every file is in place (or, after an interruption, cleaned up) and worker processes
+    # are stopped: leave without the interpreter's teardown, in which Arrow's Parquet
+    # thread pools may abort the process (SIGABRT, "terminate called without an active
+    # exception", apache/arrow#34314), and in which a library's exit handler could wait
+    # for ever on a thread or child process.
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
