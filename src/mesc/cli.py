@@ -532,11 +532,17 @@ def entry() -> None:
     library (a thread or child process being joined) would wait for ever.
     """
     code = main()
-    # Every file is in place (or, after an interruption, cleaned up) and worker processes
-    # are stopped: leave without the interpreter's teardown, in which Arrow's Parquet
-    # thread pools may abort the process (SIGABRT, "terminate called without an active
-    # exception", apache/arrow#34314), and in which a library's exit handler could wait
-    # for ever on a thread or child process.
+    if code >= 128:
+        # interrupted: the exit handlers run (multiprocessing's release the workers'
+        # semaphores, else its resource tracker warns on stderr), within seconds
+        timer = threading.Timer(10.0, os._exit, args=(code,))
+        timer.daemon = True
+        timer.start()
+        sys.exit(code)
+    # The work is done and every file is in place: leave without the interpreter's
+    # teardown, in which Arrow's Parquet thread pools may abort the process (SIGABRT,
+    # "terminate called without an active exception", apache/arrow#34314) after a
+    # successful run.
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
