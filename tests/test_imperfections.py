@@ -22,8 +22,21 @@ from mesc import cli
 from mesc.controllers import get_controller
 from mesc.driver import games_of
 from mesc.errors import ParameterError
-from mesc.imperfections import actuate, disturb, measure, normal_pair, uniform, unmeasure
-from mesc.params import ActuationParams, DisturbanceParams, SensingParams
+from mesc.imperfections import (
+    N_STREAMS,
+    actuate,
+    disturb,
+    log_positive,
+    measure,
+    mix64,
+    normal_pair,
+    normals_of,
+    stream_key,
+    uniform,
+    uniform_of,
+    unmeasure,
+)
+from mesc.params import ROW, ActuationParams, DisturbanceParams, SensingParams
 from mesc.scenario_file import dumps, loads, shipped
 from mesc.stages import make_block
 from mesc.summary import robustness_curves, robustness_figures, summarize
@@ -78,6 +91,41 @@ def test_generator_gives_standard_normals_and_uniforms():
     # a pure function of its key; other keys give other numbers
     assert normal_pair(1, 2, 3, 4) == normal_pair(1, 2, 3, 4)
     assert len({normal_pair(1, 2, 3, s) for s in range(6)} | {normal_pair(2, 2, 3, 4)}) == 7
+
+
+def test_the_inlined_logarithm_is_within_an_ulp_of_libm():
+    rng = np.random.default_rng(0)
+    x = np.concatenate(
+        [
+            rng.uniform(0.0, 1.0, 100_000),
+            (np.arange(1, 20_000) + 0.5) * 2.0**-32,  # the Box-Muller inputs near 0
+            np.geomspace(1e-300, 1e300, 20_000),
+            [1.0, 0.5, 2.0, math.sqrt(2.0), np.nextafter(1.0, 0.0), 2.0**-32 * 0.5],
+        ]
+    )
+    got = np.array([log_positive(v) for v in x])
+    ref = np.log(x)
+    assert np.all(np.abs(got - ref) <= np.spacing(np.abs(ref))), np.max(
+        np.abs(got - ref) / np.spacing(np.abs(ref))
+    )
+    assert log_positive(1.0) == 0.0
+
+
+def test_the_stages_keys_give_the_generators_numbers():
+    """The stages hash only the sample with the block's stream keys: the same numbers as
+    the pure functions of (seed, object, sample, stream)."""
+    batch, S, W = _block([_peg().realize(s) for s in (0, 5, 123456789)])
+    seeds = W.P[ROW.noise_seed]
+    assert W.keys.shape == (N_STREAMS, S.x.shape[0] + S.ox.shape[0], 3)
+    for st in range(N_STREAMS):
+        for j in (0, 3, 13):
+            for ln in range(3):
+                key = W.keys[st, j, ln]
+                assert key == stream_key(seeds[ln], j, st)
+                for k in (0, 1, 999, 2**40):
+                    h = np.uint64(mix64(key ^ np.uint64(k)))
+                    assert normals_of(h) == normal_pair(seeds[ln], j, k, st)
+                    assert uniform_of(h) == uniform(seeds[ln], j, k, st)
 
 
 # ---------------------------------------------------------------- sensing
@@ -331,6 +379,28 @@ def test_off_lanes_of_a_noisy_block_take_the_same_arithmetic():
     alone = mesc.simulate(Batch.from_scenarios([off.realize(1), off.realize(3)]), check=False)
     assert np.array_equal(mixed.final_state[[1, 3]], alone.final_state)
     assert not np.array_equal(mixed.final_state[0], off_final(off, 0))
+
+
+def test_games_with_different_imperfections_share_a_block_exactly():
+    """Games with different delays, noise levels and dropout rates in one block (the
+    delay's per-lane path) give, bit for bit, what each gives alone (one delay for all)."""
+    dt = shipped("PEG_random").simulation.dt
+    base = _peg(240)
+    variants = [
+        base.replace(
+            sensing=SensingParams(sp, 0.05, 0.02, d * dt, drop),
+            actuation=ActuationParams(tl, 25.0, 0.3),
+            disturbance=DisturbanceParams(f, 0.2),
+        )
+        for sp, d, drop, tl, f in ((0.1, 0, 0.0, 6.0, 3.0), (0.05, 2, 0.2, math.inf, 0.0),
+                                   (0.0, 5, 0.1, 4.0, 1.0))
+    ]  # fmt: skip
+    games = [v.realize(i) for i, v in enumerate(variants)] + [variants[1].realize(7)]
+    mixed = mesc.simulate(Batch.from_scenarios(games), check=False, block=4)
+    for i, g in enumerate(games):
+        alone = mesc.simulate(g, record_every=0, check=False)
+        assert np.array_equal(mixed.final_state[i], alone.final_state[0]), i
+        assert np.array_equal(mixed.minima[i], alone.minima[0]), i
 
 
 def off_final(sc, seed):

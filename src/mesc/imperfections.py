@@ -30,7 +30,15 @@ whatever the batch, the block, the lane, the worker count, the chunk size or the
 cluster.  The game seed is ``Scenario.seed`` after :meth:`mesc.world.Scenario.realize` (in a
 sweep ``game_seed(sweep seed, game)``), packed as the parameter row ``noise_seed``.
 Normal deviates come from the Box-Muller transform of the two 32-bit halves of one draw
-(:func:`normal_pair`: two independent standard normals, the x and y axis or the two wheels).
+(:func:`normal_pair`: two independent standard normals, the x and y axis or the two wheels),
+with an inlined logarithm (:func:`log_positive`) and the engine's polynomial ``sincos``
+(:mod:`mesc._trig`) instead of libm's calls, so that the loops over the lanes that draw
+them vectorise (libm's ``log``/``cos``/``sin`` are calls the compiler cannot vectorise).
+
+**Vectorised stages.**  Every stage is a few passes over the lanes of one row (a robot or
+an obstacle), each pass without branches (a lane whose value a pass does not change takes
+it through a select), and each pass runs only where some lane of the block needs it (the
+block-wide flags ``W.imp``, one per kind of imperfection: :data:`FLAG_POSITION_NOISE`...).
 
 **The measurement model** (docs/robustness.md).  Every robot's and obstacle's position is
 measured once per sample and the measurement is shared by every pursuer's controller (a
@@ -52,8 +60,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba.core import types
+from numba.extending import intrinsic
 
 from ._jit import kernel
+from ._trig import sincos
 from .params import ROW
 from .robot import earth_velocity
 
@@ -64,10 +75,28 @@ STREAM_BIAS = 2
 STREAM_DROPOUT = 3
 STREAM_TORQUE = 4
 STREAM_FORCE = 5
+#: Number of streams.
+N_STREAMS = 6
 
 #: Flags of a block (``W.imp``): some lane has a sensing imperfection on positions, on the
-#: target velocity, an actuator imperfection, a disturbance.
-FLAG_POSITION, FLAG_VELOCITY, FLAG_ACTUATION, FLAG_DISTURBANCE = range(4)
+#: target velocity, an actuator imperfection, a disturbance (the stages run); then which
+#: passes of them some lane needs.
+(
+    FLAG_POSITION,
+    FLAG_VELOCITY,
+    FLAG_ACTUATION,
+    FLAG_DISTURBANCE,
+    FLAG_POSITION_NOISE,
+    FLAG_VELOCITY_NOISE,
+    FLAG_DELAY,
+    FLAG_DROPOUT,
+    FLAG_BIAS,
+    FLAG_TORQUE_NOISE,
+    FLAG_TORQUE_LIMIT,
+    FLAG_WHEEL_LIMIT,
+) = range(12)
+#: Length of ``W.imp``.
+N_FLAGS = 12
 
 
 # ---------------------------------------------------------------- counter-based generator
@@ -84,30 +113,101 @@ def mix64(z):
 
 
 @kernel
+def stream_key(seed, obj, stream):
+    """The key of ``(game seed, object, stream)``: the first two rounds of :func:`draw64`,
+    the same at every sample (the stages keep them, ``W.keys``, and hash only the sample)."""
+    h = mix64(np.uint64(np.int64(seed)))
+    return mix64(h ^ ((np.uint64(obj) << np.uint64(8)) | np.uint64(stream)))
+
+
+@kernel
 def draw64(seed, obj, k, stream):
     """64 random bits of ``(game seed, object, sample k, stream)``: a pure function of its
     arguments (a counter-based generator), so independent of how the games are split."""
-    h = mix64(np.uint64(np.int64(seed)))
-    h = mix64(h ^ ((np.uint64(obj) << np.uint64(8)) | np.uint64(stream)))
-    return mix64(h ^ np.uint64(k))
+    return mix64(stream_key(seed, obj, stream) ^ np.uint64(k))
+
+
+@kernel
+def uniform_of(h):
+    """A uniform deviate in (0, 1) (53 bits) of the random bits ``h``."""
+    return (np.float64(h >> np.uint64(11)) + 0.5) * (2.0**-53)
 
 
 @kernel
 def uniform(seed, obj, k, stream):
     """A uniform deviate in (0, 1) (53 bits) of ``(seed, obj, k, stream)``."""
-    return (np.float64(draw64(seed, obj, k, stream) >> np.uint64(11)) + 0.5) * (2.0**-53)
+    return uniform_of(draw64(seed, obj, k, stream))
+
+
+@intrinsic
+def _bits(typingctx, x):
+    """The IEEE 754 bits of a float64, as an int64 (a bit cast, no conversion)."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.int64))
+
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _from_bits(typingctx, i):
+    """The float64 whose IEEE 754 bits are the int64 ``i`` (a bit cast)."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return types.float64(types.int64), codegen
+
+
+@kernel
+def log_positive(x):
+    """``ln x`` for a positive, finite, normal float ``x``: fdlibm's ``e_log.c`` algorithm
+    (``x = 2^e m``, ``sqrt(2)/2 <= m < sqrt(2)``, ``ln m`` by its minimax series in
+    ``s = (m - 1)/(m + 1)``; error below 1 ulp), without its branches for special values,
+    so that it vectorises.  Maximum relative error against libm 2.2e-16 over (0, 1]
+    (``tests/test_imperfections.py``)."""
+    b = _bits(x)
+    e = (b >> 52) - 1023
+    m = _from_bits((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # in [1, 2)
+    big = m > 1.4142135623730951
+    m = 0.5 * m if big else m
+    de = np.float64(e + 1 if big else e)
+    f = m - 1.0
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    # fdlibm's Lg1..Lg7
+    t1 = w * (
+        3.999999999940941908e-01 + w * (2.222219843214978396e-01 + w * 1.531383769920937332e-01)
+    )
+    t2 = z * (
+        6.666666666666735130e-01
+        + w
+        * (2.857142874366239149e-01 + w * (1.818357216161805012e-01 + w * 1.479819860511658591e-01))
+    )
+    hfsq = 0.5 * f * f
+    # ln 2 split in a part exact in products with e and the rest
+    return de * 6.93147180369123816490e-01 - (
+        (hfsq - (s * (hfsq + t2 + t1) + de * 1.90821492927058770002e-10)) - f
+    )
 
 
 @kernel
 def normal_pair(seed, obj, k, stream):
-    """Two independent standard normal deviates of ``(seed, obj, k, stream)``: the
-    Box-Muller transform of the two 32-bit halves of one draw (|n| < 6.8)."""
-    h = draw64(seed, obj, k, stream)
+    """Two independent standard normal deviates of ``(seed, obj, k, stream)``
+    (:func:`normals_of` its :func:`draw64`)."""
+    return normals_of(draw64(seed, obj, k, stream))
+
+
+@kernel
+def normals_of(h):
+    """Two independent standard normal deviates of the random bits ``h``: the Box-Muller
+    transform of its two 32-bit halves (|n| < 6.8), branch-free."""
     u1 = (np.float64(h >> np.uint64(32)) + 0.5) * (2.0**-32)
     u2 = np.float64(h & np.uint64(0xFFFFFFFF)) * (2.0**-32)
-    r = math.sqrt(-2.0 * math.log(u1))
-    a = 2.0 * math.pi * u2
-    return r * math.cos(a), r * math.sin(a)
+    r = math.sqrt(-2.0 * log_positive(u1))
+    s, c = sincos(2.0 * math.pi * u2)
+    return r * c, r * s
 
 
 # ---------------------------------------------------------------- block set-up
@@ -115,20 +215,40 @@ def normal_pair(seed, obj, k, stream):
 
 @kernel
 def block_flags(P, flags):
-    """Set ``flags`` (4,) from the parameter columns ``P`` (rows x lanes): which kinds of
-    imperfection some lane of the block has (:data:`FLAG_POSITION`...)."""
-    for f in range(4):
+    """Set ``flags`` (:data:`N_FLAGS`,) from the parameter columns ``P`` (rows x lanes):
+    which kinds of imperfection some lane of the block has (:data:`FLAG_POSITION`...)."""
+    for f in range(N_FLAGS):
         flags[f] = False
     for ln in range(P.shape[1]):
-        timing = (P[ROW.delay_samples, ln] > 0.0) | (P[ROW.dropout, ln] > 0.0)
-        flags[FLAG_POSITION] |= timing | (P[ROW.position_noise, ln] > 0.0) | (P[ROW.bias, ln] > 0.0)
-        flags[FLAG_VELOCITY] |= timing | (P[ROW.velocity_noise, ln] > 0.0)
-        flags[FLAG_ACTUATION] |= (
-            (P[ROW.torque_noise, ln] > 0.0)
-            | (P[ROW.torque_limit, ln] < math.inf)
-            | (P[ROW.wheel_speed_limit, ln] < math.inf)
-        )
+        flags[FLAG_DELAY] |= P[ROW.delay_samples, ln] > 0.0
+        flags[FLAG_DROPOUT] |= P[ROW.dropout, ln] > 0.0
+        flags[FLAG_POSITION_NOISE] |= P[ROW.position_noise, ln] > 0.0
+        flags[FLAG_VELOCITY_NOISE] |= P[ROW.velocity_noise, ln] > 0.0
+        flags[FLAG_BIAS] |= P[ROW.bias, ln] > 0.0
+        flags[FLAG_TORQUE_NOISE] |= P[ROW.torque_noise, ln] > 0.0
+        flags[FLAG_TORQUE_LIMIT] |= P[ROW.torque_limit, ln] < math.inf
+        flags[FLAG_WHEEL_LIMIT] |= P[ROW.wheel_speed_limit, ln] < math.inf
         flags[FLAG_DISTURBANCE] |= P[ROW.force_noise, ln] > 0.0
+    timing = flags[FLAG_DELAY] | flags[FLAG_DROPOUT]
+    flags[FLAG_POSITION] = timing | flags[FLAG_POSITION_NOISE] | flags[FLAG_BIAS]
+    flags[FLAG_VELOCITY] = timing | flags[FLAG_VELOCITY_NOISE]
+    flags[FLAG_ACTUATION] = (
+        flags[FLAG_TORQUE_NOISE] | flags[FLAG_TORQUE_LIMIT] | flags[FLAG_WHEEL_LIMIT]
+    )
+
+
+@kernel
+def stream_keys(P, n_obj):
+    """The keys (:func:`stream_key`) of every stream, object and lane of a block:
+    (streams, objects, lanes) from the parameter columns ``P`` (objects: the robots, then
+    the obstacles)."""
+    nl = P.shape[1]
+    keys = np.empty((N_STREAMS, n_obj, nl), dtype=np.uint64)
+    for st in range(N_STREAMS):
+        for j in range(n_obj):
+            for ln in range(nl):
+                keys[st, j, ln] = stream_key(P[ROW.noise_seed, ln], j, st)
+    return keys
 
 
 @kernel
@@ -185,6 +305,61 @@ def _measure_one(S, W, j, ln, k, slot, depth, x, y):
 
 
 @kernel
+def _measure_rows(S, W, X, Y, SX, SY, j0, robots, k, kd_all):
+    """Replace the true positions ``X, Y`` (rows x lanes) of objects ``j0, j0 + 1, ...``
+    (robots, or obstacles: ``robots`` False, no bias) by their measurement at sample ``k``
+    (module docstring), after saving them in ``SX, SY``; the same numbers as
+    :func:`_measure_one`, in branch-free passes over the lanes (vectorised).  ``kd_all``:
+    the delay (samples) of every lane, or -1 where the lanes' delays differ."""
+    P = W.P
+    imp = W.imp
+    nl = X.shape[1]
+    depth = S.bufx.shape[0]
+    slot = k % depth
+    for r in range(X.shape[0]):
+        j = j0 + r
+        for ln in range(nl):
+            SX[r, ln] = X[r, ln]
+            SY[r, ln] = Y[r, ln]
+        if imp[FLAG_DELAY]:
+            for ln in range(nl):
+                S.bufx[slot, j, ln] = SX[r, ln]
+                S.bufy[slot, j, ln] = SY[r, ln]
+            if kd_all > 0:  # one delay in every lane: a contiguous copy
+                src = max(k - kd_all, 0) % depth
+                for ln in range(nl):
+                    X[r, ln] = S.bufx[src, j, ln]
+                    Y[r, ln] = S.bufy[src, j, ln]
+            elif kd_all < 0:  # delays differ between the lanes
+                for ln in range(nl):
+                    kd = np.int64(P[ROW.delay_samples, ln])
+                    src = max(k - kd, 0) % depth
+                    X[r, ln] = S.bufx[src, j, ln] if kd > 0 else SX[r, ln]
+                    Y[r, ln] = S.bufy[src, j, ln] if kd > 0 else SY[r, ln]
+        if imp[FLAG_POSITION_NOISE]:
+            for ln in range(nl):
+                sp = P[ROW.position_noise, ln]
+                n1, n2 = normals_of(mix64(W.keys[STREAM_POSITION, j, ln] ^ np.uint64(k)))
+                X[r, ln] = X[r, ln] + sp * n1 if sp > 0.0 else X[r, ln]
+                Y[r, ln] = Y[r, ln] + sp * n2 if sp > 0.0 else Y[r, ln]
+        if robots and imp[FLAG_BIAS]:
+            for ln in range(nl):
+                on = P[ROW.bias, ln] > 0.0
+                X[r, ln] = X[r, ln] + W.bx[j, ln] if on else X[r, ln]
+                Y[r, ln] = Y[r, ln] + W.by[j, ln] if on else Y[r, ln]
+        if imp[FLAG_DROPOUT] and k > 0:
+            for ln in range(nl):
+                pd = P[ROW.dropout, ln]
+                u = uniform_of(mix64(W.keys[STREAM_DROPOUT, j, ln] ^ np.uint64(k)))
+                drop = (pd > 0.0) & (u < pd)
+                X[r, ln] = S.hx[j, ln] if drop else X[r, ln]
+                Y[r, ln] = S.hy[j, ln] if drop else Y[r, ln]
+        for ln in range(nl):
+            S.hx[j, ln] = X[r, ln]
+            S.hy[j, ln] = Y[r, ln]
+
+
+@kernel
 def measure(S, W, n_p, n_e, k, full, measured):
     """The sensing stage: what the pursuers' controller sees at sample ``k``.
 
@@ -199,32 +374,17 @@ def measure(S, W, n_p, n_e, k, full, measured):
     """
     nl = S.x.shape[1]
     n_r = S.x.shape[0]
-    n_o = S.ox.shape[0]
-    depth = S.bufx.shape[0]
-    slot = k % depth
+    kd_all = np.int64(W.P[ROW.delay_samples, 0])
+    for ln in range(nl):
+        kd_all = kd_all if np.int64(W.P[ROW.delay_samples, ln]) == kd_all else -1
     if W.imp[FLAG_POSITION]:
-        for r in range(n_r):
-            for ln in range(nl):
-                x = S.x[r, ln]
-                y = S.y[r, ln]
-                W.sx[r, ln] = x
-                W.sy[r, ln] = y
-                S.bufx[slot, r, ln] = x
-                S.bufy[slot, r, ln] = y
-                S.x[r, ln], S.y[r, ln] = _measure_one(S, W, r, ln, k, slot, depth, x, y)
-        for o in range(n_o):
-            j = n_r + o
-            for ln in range(nl):
-                x = S.ox[o, ln]
-                y = S.oy[o, ln]
-                W.sox[o, ln] = x
-                W.soy[o, ln] = y
-                S.bufx[slot, j, ln] = x
-                S.bufy[slot, j, ln] = y
-                S.ox[o, ln], S.oy[o, ln] = _measure_one(S, W, j, ln, k, slot, depth, x, y)
+        _measure_rows(S, W, S.x, S.y, W.sx, W.sy, 0, True, k, kd_all)
+        _measure_rows(S, W, S.ox, S.oy, W.sox, W.soy, n_r, False, k, kd_all)
     if not W.imp[FLAG_VELOCITY]:
         return 1 if measured else 0
     P = W.P
+    depth = S.bufvx.shape[0]
+    slot = k % depth
     for e in range(n_e):
         row = n_p + e
         for ln in range(nl):
@@ -235,27 +395,34 @@ def measure(S, W, n_p, n_e, k, full, measured):
             else:
                 vx = S.ux[row, ln]
                 vy = S.uy[row, ln]
-            S.bufvx[slot, e, ln] = vx
-            S.bufvy[slot, e, ln] = vy
-            kd = np.int64(P[ROW.delay_samples, ln])
-            src = max(k - kd, 0) % depth
-            mx = S.bufvx[src, e, ln] if kd > 0 else vx
-            my = S.bufvy[src, e, ln] if kd > 0 else vy
-            seed = P[ROW.noise_seed, ln]
-            sv = P[ROW.velocity_noise, ln]
-            if sv > 0.0:
-                n1, n2 = normal_pair(seed, row, k, STREAM_VELOCITY)
-                mx = mx + sv * n1
-                my = my + sv * n2
-            pd = P[ROW.dropout, ln]
-            if pd > 0.0 and k > 0:
-                if uniform(seed, row, k, STREAM_DROPOUT) < pd:
-                    mx = S.hvx[e, ln]
-                    my = S.hvy[e, ln]
-            S.hvx[e, ln] = mx
-            S.hvy[e, ln] = my
-            W.mvx[e, ln] = mx
-            W.mvy[e, ln] = my
+            W.mvx[e, ln] = vx
+            W.mvy[e, ln] = vy
+        if W.imp[FLAG_DELAY]:
+            for ln in range(nl):
+                S.bufvx[slot, e, ln] = W.mvx[e, ln]
+                S.bufvy[slot, e, ln] = W.mvy[e, ln]
+            for ln in range(nl):
+                kd = np.int64(P[ROW.delay_samples, ln])
+                src = max(k - kd, 0) % depth
+                W.mvx[e, ln] = S.bufvx[src, e, ln] if kd > 0 else S.bufvx[slot, e, ln]
+                W.mvy[e, ln] = S.bufvy[src, e, ln] if kd > 0 else S.bufvy[slot, e, ln]
+        if W.imp[FLAG_VELOCITY_NOISE]:
+            for ln in range(nl):
+                sv = P[ROW.velocity_noise, ln]
+                n1, n2 = normals_of(mix64(W.keys[STREAM_VELOCITY, row, ln] ^ np.uint64(k)))
+                W.mvx[e, ln] = W.mvx[e, ln] + sv * n1 if sv > 0.0 else W.mvx[e, ln]
+                W.mvy[e, ln] = W.mvy[e, ln] + sv * n2 if sv > 0.0 else W.mvy[e, ln]
+        if W.imp[FLAG_DROPOUT] and k > 0:
+            # the same event as the robot's position (one dropout covers both)
+            for ln in range(nl):
+                pd = P[ROW.dropout, ln]
+                u = uniform_of(mix64(W.keys[STREAM_DROPOUT, row, ln] ^ np.uint64(k)))
+                drop = (pd > 0.0) & (u < pd)
+                W.mvx[e, ln] = S.hvx[e, ln] if drop else W.mvx[e, ln]
+                W.mvy[e, ln] = S.hvy[e, ln] if drop else W.mvy[e, ln]
+        for ln in range(nl):
+            S.hvx[e, ln] = W.mvx[e, ln]
+            S.hvy[e, ln] = W.mvy[e, ln]
     return 2
 
 
@@ -288,18 +455,19 @@ def actuate(S, W, k):
     if not W.imp[FLAG_ACTUATION]:
         return
     P = W.P
+    nl = S.x.shape[1]
     for r in range(S.x.shape[0]):
-        for ln in range(S.x.shape[1]):
-            tr = S.tr[r, ln]
-            tl = S.tl[r, ln]
-            sn = P[ROW.torque_noise, ln]
-            if sn > 0.0:
-                n1, n2 = normal_pair(P[ROW.noise_seed, ln], r, k, STREAM_TORQUE)
-                tr = tr + sn * n1
-                tl = tl + sn * n2
-            lim = P[ROW.torque_limit, ln]
-            S.tr[r, ln] = saturate(tr, lim)
-            S.tl[r, ln] = saturate(tl, lim)
+        if W.imp[FLAG_TORQUE_NOISE]:
+            for ln in range(nl):
+                sn = P[ROW.torque_noise, ln]
+                n1, n2 = normals_of(mix64(W.keys[STREAM_TORQUE, r, ln] ^ np.uint64(k)))
+                S.tr[r, ln] = S.tr[r, ln] + sn * n1 if sn > 0.0 else S.tr[r, ln]
+                S.tl[r, ln] = S.tl[r, ln] + sn * n2 if sn > 0.0 else S.tl[r, ln]
+        if W.imp[FLAG_TORQUE_LIMIT]:
+            for ln in range(nl):
+                lim = P[ROW.torque_limit, ln]
+                S.tr[r, ln] = saturate(S.tr[r, ln], lim)
+                S.tl[r, ln] = saturate(S.tl[r, ln], lim)
 
 
 @kernel
@@ -317,28 +485,27 @@ def disturb(S, W, k):
     the sample, ``S.fx, S.fy``: :func:`ou_step`), as the generalised force it exerts on the
     reduced coordinates ``(v, omega)`` of eq. (3)-(5): ``S^T F = (F_x cos th + F_y sin th,
     a (F_y cos th - F_x sin th))`` into ``W.fd, W.gd`` (the heading's cosine and sine from
-    the autopilot stage)."""
+    the autopilot stage; zero in the lanes without a force)."""
     if not W.imp[FLAG_DISTURBANCE]:
         return
     P = W.P
     for r in range(S.x.shape[0]):
         for ln in range(S.x.shape[1]):
             sig = P[ROW.force_noise, ln]
-            if sig > 0.0:
-                n1, n2 = normal_pair(P[ROW.noise_seed, ln], r, k, STREAM_FORCE)
-                decay = P[ROW.force_decay, ln]
-                gain = P[ROW.force_gain, ln]
-                fx = ou_step(S.fx[r, ln], n1, k, sig, decay, gain)
-                fy = ou_step(S.fy[r, ln], n2, k, sig, decay, gain)
-                S.fx[r, ln] = fx
-                S.fy[r, ln] = fy
-                c = W.cc[r, ln]
-                s = W.sn[r, ln]
-                W.fd[r, ln] = fx * c + fy * s
-                W.gd[r, ln] = P[ROW.axle_offset, ln] * (fy * c - fx * s)
-            else:
-                W.fd[r, ln] = 0.0
-                W.gd[r, ln] = 0.0
+            on = sig > 0.0
+            n1, n2 = normals_of(mix64(W.keys[STREAM_FORCE, r, ln] ^ np.uint64(k)))
+            decay = P[ROW.force_decay, ln]
+            gain = P[ROW.force_gain, ln]
+            fx = ou_step(S.fx[r, ln], n1, k, sig, decay, gain)
+            fy = ou_step(S.fy[r, ln], n2, k, sig, decay, gain)
+            fx = fx if on else 0.0
+            fy = fy if on else 0.0
+            S.fx[r, ln] = fx
+            S.fy[r, ln] = fy
+            c = W.cc[r, ln]
+            s = W.sn[r, ln]
+            W.fd[r, ln] = fx * c + fy * s
+            W.gd[r, ln] = P[ROW.axle_offset, ln] * (fy * c - fx * s)
 
 
 @kernel
@@ -355,36 +522,27 @@ def limit_wheels(S, W, full):
     the end of the sample (``W.n0..n5``): a wheel faster than its motor allows is set to
     the limit (each wheel on its own), and the velocities are rebuilt from the wheels
     (eq. 3 and 6-8; the full model's earth velocities on the constraint)."""
-    if not W.imp[FLAG_ACTUATION]:
+    if not W.imp[FLAG_WHEEL_LIMIT]:
         return
     P = W.P
+    # both models computed and selected (a test of ``full`` in the loop keeps it scalar)
     for r in range(S.x.shape[0]):
         for ln in range(S.x.shape[1]):
             lim = P[ROW.wheel_speed_limit, ln]
-            if lim < math.inf:
-                if full:
-                    c = math.cos(W.n2[r, ln])
-                    s = math.sin(W.n2[r, ln])
-                    v = W.n3[r, ln] * c + W.n4[r, ln] * s
-                    w = W.n5[r, ln]
-                else:
-                    c = 1.0
-                    s = 0.0
-                    v = W.n3[r, ln]
-                    w = W.n4[r, ln]
-                rad = P[ROW.wheel_radius, ln]
-                hw = P[ROW.half_width, ln]
-                pr, pl = wheel_speeds(v, w, P[ROW.inv_wheel_radius, ln], hw)
-                if abs(pr) > lim or abs(pl) > lim:
-                    pr = saturate(pr, lim)
-                    pl = saturate(pl, lim)
-                    v = 0.5 * rad * (pr + pl)
-                    w = 0.5 * rad * (pr - pl) * P[ROW.inv_half_width, ln]
-                    if full:
-                        a = P[ROW.axle_offset, ln]
-                        W.n3[r, ln] = v * c - a * w * s
-                        W.n4[r, ln] = v * s + a * w * c
-                        W.n5[r, ln] = w
-                    else:
-                        W.n3[r, ln] = v
-                        W.n4[r, ln] = w
+            s, c = sincos(W.n2[r, ln])
+            n3 = W.n3[r, ln]
+            n4 = W.n4[r, ln]
+            n5 = W.n5[r, ln]
+            v = n3 * c + n4 * s if full else n3
+            w = n5 if full else n4
+            rad = P[ROW.wheel_radius, ln]
+            pr, pl = wheel_speeds(v, w, P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln])
+            over = (abs(pr) > lim) | (abs(pl) > lim)  # never where lim is inf
+            pr = saturate(pr, lim)
+            pl = saturate(pl, lim)
+            v = 0.5 * rad * (pr + pl)
+            w = 0.5 * rad * (pr - pl) * P[ROW.inv_half_width, ln]
+            a = P[ROW.axle_offset, ln]
+            W.n3[r, ln] = (v * c - a * w * s if full else v) if over else n3
+            W.n4[r, ln] = (v * s + a * w * c if full else w) if over else n4
+            W.n5[r, ln] = w if (over and full) else n5

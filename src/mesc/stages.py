@@ -58,7 +58,15 @@ from ._jit import jit, kernel
 from ._trig import sincos
 from .allocation import allocate_balanced, workspace
 from .autopilot import autopilot_torque_cs
-from .imperfections import FLAG_DISTURBANCE, FLAG_POSITION, block_flags, delay_depth, draw_bias
+from .imperfections import (
+    FLAG_BIAS,
+    FLAG_DISTURBANCE,
+    N_FLAGS,
+    block_flags,
+    delay_depth,
+    draw_bias,
+    stream_keys,
+)
 from .integrate import SERIES_LIMIT, euler_step, rk4_step_cs, rk4_step_series
 from .params import ROW
 from .robot import earth_velocity, wheel_force
@@ -145,11 +153,12 @@ BlockWork = namedtuple(
         "pos2", "grp1",  # (R, 2), (P,) scratch of the allocation
         "alloc",  # mesc.allocation.AllocWork, the assignment's scratch
         # imperfections (mesc.imperfections), at the end
-        "imp",  # (4,) bool, some lane has imperfections of each kind (FLAG_*)
+        "imp",  # (N_FLAGS,) bool, some lane has imperfections of each kind (FLAG_*)
         "bx", "by",  # (R, nl) each robot's position bias
         "sx", "sy", "sox", "soy",  # (R, nl), (K, nl) true positions while measured ones rule
         "mvx", "mvy",  # (E, nl) the measured target velocities
         "fd", "gd",  # (R, nl) generalised force of the disturbance (N, N m)
+        "keys",  # (streams, R + K, nl) uint64, the random streams' keys (stream_keys)
     ],
 )  # fmt: skip
 
@@ -272,12 +281,12 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
             for s in range(G.sched_n[b, m]):
                 still &= (G.sched_v[b, m, s, 0] == 0.0) & (G.sched_v[b, m, s, 1] == 0.0)
             moving[0] |= not still
-    imp = np.zeros(4, dtype=np.bool_)
+    imp = np.zeros(N_FLAGS, dtype=np.bool_)
     block_flags(P, imp)
     depth = delay_depth(P)
     bx = np.zeros((n_r, nl))
     by = np.zeros((n_r, nl))
-    if imp[FLAG_POSITION]:
+    if imp[FLAG_BIAS]:
         draw_bias(P, bx, by)
     enc = np.empty((4, nl))
     for ln in range(nl):
@@ -315,7 +324,7 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
         workspace(n_p, n_e),
         imp, bx, by, np.zeros((n_r, nl)), np.zeros((n_r, nl)), np.zeros((n_o, nl)),
         np.zeros((n_o, nl)), np.zeros((n_e, nl)), np.zeros((n_e, nl)), np.zeros((n_r, nl)),
-        np.zeros((n_r, nl)),
+        np.zeros((n_r, nl)), stream_keys(P, n_r + n_o),
     )  # fmt: skip
     return S, W
 
@@ -687,6 +696,21 @@ def record(S, W, rec, k):
 
 
 @kernel
+def _rk4_series_lane(S, W, r, ln, f, g, dt, full):
+    """Robot ``r`` of lane ``ln`` over one sample with the generalised forces ``f, g`` held
+    (:func:`mesc.integrate.rk4_step_series`), into ``W.n0..n5`` and ``W.big``."""
+    P = W.P
+    (
+        W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln],
+        W.big[r, ln],
+    ) = rk4_step_series(
+        S.x[r, ln], S.y[r, ln], S.th[r, ln], S.q3[r, ln], S.q4[r, ln], S.q5[r, ln],
+        W.cc[r, ln], W.sn[r, ln], f, g, dt, P[ROW.axle_offset, ln],
+        P[ROW.inv_mass, ln], P[ROW.inv_inertia, ln], full,
+    )  # fmt: skip
+
+
+@kernel
 def integrate(S, W, full, euler):
     """Every robot over one sample with its torque held, into ``W.n0..n5``.
 
@@ -715,55 +739,20 @@ def integrate(S, W, full, euler):
                     P[ROW.inertia, ln], P[ROW.wheel_radius, ln], P[ROW.half_width, ln], full,
                 )  # fmt: skip
         return
-    for r in range(n_r):
+    # two loops rather than a test inside one: with the test the compiler does not vectorise
+    for r in range(n_r if dist else 0):
         for ln in range(nl):
             f, g = wheel_force(
                 S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
             )
-            (
-                W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln],
-                W.big[r, ln],
-            ) = rk4_step_series(
-                S.x[r, ln], S.y[r, ln], S.th[r, ln], S.q3[r, ln], S.q4[r, ln], S.q5[r, ln],
-                W.cc[r, ln], W.sn[r, ln], f, g, dt, P[ROW.axle_offset, ln],
-                P[ROW.inv_mass, ln], P[ROW.inv_inertia, ln], full,
-            )  # fmt: skip
-    if dist:
-        # the lanes with a random force, again with it: a branch in the loop above keeps the
-        # compiler from vectorising it (the batch rate fell to 0.6 with every game off)
-        for r in range(n_r):
-            for ln in range(nl):
-                if P[ROW.force_noise, ln] > 0.0:
-                    f, g = wheel_force(
-                        S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
-                    )
-                    f = f + W.fd[r, ln]
-                    g = g + W.gd[r, ln]
-                    (
-                        W.n0[r, ln],
-                        W.n1[r, ln],
-                        W.n2[r, ln],
-                        W.n3[r, ln],
-                        W.n4[r, ln],
-                        W.n5[r, ln],
-                        W.big[r, ln],
-                    ) = rk4_step_series(
-                        S.x[r, ln],
-                        S.y[r, ln],
-                        S.th[r, ln],
-                        S.q3[r, ln],
-                        S.q4[r, ln],
-                        S.q5[r, ln],
-                        W.cc[r, ln],
-                        W.sn[r, ln],
-                        f,
-                        g,
-                        dt,
-                        P[ROW.axle_offset, ln],
-                        P[ROW.inv_mass, ln],
-                        P[ROW.inv_inertia, ln],
-                        full,
-                    )
+            # W.fd, W.gd are 0 where a lane has no force (disturb)
+            _rk4_series_lane(S, W, r, ln, f + W.fd[r, ln], g + W.gd[r, ln], dt, full)
+    for r in range(0 if dist else n_r):
+        for ln in range(nl):
+            f, g = wheel_force(
+                S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
+            )
+            _rk4_series_lane(S, W, r, ln, f, g, dt, full)
     big = False
     for r in range(n_r):
         for ln in range(nl):
