@@ -36,7 +36,15 @@ from .controllers import get_controller
 from .errors import ParameterError
 from .esc import esc_gradient
 from .evaders import motion_dispatch
-from .imperfections import FLAG_POSITION, actuate, disturb, limit_wheels, measure, unmeasure
+from .imperfections import (
+    FLAG_POSITION,
+    FLAG_VELOCITY,
+    actuate,
+    disturb,
+    limit_wheels,
+    measure,
+    unmeasure,
+)
 from .params import ROW
 from .stages import (
     Games,
@@ -76,7 +84,8 @@ def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold, g
     """Advance the block from its sample ``S.k[0]`` to ``k1`` (observed), Fig. 4.
 
     ``hold``: 0, the evaders' motions and the controller compute the commands at every
-    sample; 1, the commands in ``S.ux``, ``S.uy`` are given (the environments) and held;
+    sample; 1, the commands in ``S.ux``, ``S.uy`` are given (the environments) and held
+    (the sensing stage still runs at every sample, for the observations' measurements);
     2, the motions and the controller compute them at every sample except for the robots
     ``r`` with ``given[r]`` (R,), which hold ``gu[r]`` (R, 2, nl) (learning agents among
     the baseline ones; the evaders' given commands are in place before the controller
@@ -105,6 +114,12 @@ def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold, g
             if hold == 2:
                 _give(S, given, gu, 0, n_p)
             limit_commands(S, W, 0, n_p)
+        elif W.imp[FLAG_POSITION] or W.imp[FLAG_VELOCITY]:
+            # no controller reads them, but the sensors run at every sample: the delay
+            # buffers and the held measurements stay a controlled game's (what the
+            # environments' observations read, mesc.envs.batched.GameBatch.sensed)
+            measure(S, W, n_p, n_e, k, full, measured)
+            unmeasure(S, W)
         autopilot(S, W, full)
         actuate(S, W, k)
         record(S, W, rec, k)

@@ -22,6 +22,12 @@ gives the same numbers as the same game started alone, bit for bit (tested).  Tw
 exceptions, documented in ``docs/envs.md``: a scheduled motion switches on the shifted
 time (equal to within rounding), and the true-ESC dither ``cos(w t)`` keeps the block's
 clock (its phase at the start of a restarted game is not zero).
+
+Imperfect sensing (``[sensing]``, :mod:`mesc.imperfections`): the pursuers' observations
+are built from what their controller measures (:meth:`GameBatch.sensed`), the evaders'
+from the true state.  A restarted game's noise is drawn on the block's clock (another
+draw of the same law as the game started alone), and its sensors start as a game's at
+sample 0 (:func:`_start_sensors`).
 """
 
 from __future__ import annotations
@@ -35,8 +41,9 @@ import numpy as np
 from .._jit import jit
 from ..driver import Stepper, compiled, games_of
 from ..errors import ParameterError
+from ..imperfections import FLAG_POSITION, FLAG_VELOCITY, measure, unmeasure
 from ..params import ROW
-from ..robot import from_native
+from ..robot import earth_velocity, from_native
 from ..stages import make_block
 from ..world import Batch, Scenario
 
@@ -282,6 +289,8 @@ class GameBatch:
         S1.next_alloc[:] = t0
         S1.k[0] = k
         self._observe_fn(S1, W1, G, self.n_p, self.n_e, k)
+        if W1.imp[FLAG_POSITION] or W1.imp[FLAG_VELOCITY]:
+            _start_sensors(S1, W1, self.n_p, st.full)
         S, W = st.S, st.W
         if S1.bufx.shape[0] != S.bufx.shape[0]:
             raise ParameterError(
@@ -378,6 +387,41 @@ class GameBatch:
             self.native_state(), st.W.P[ROW.axle_offset][:, None], st.batch.simulation.model
         )
 
+    def sensed(self) -> tuple[np.ndarray, ...]:
+        """What the pursuers' controller measures at the block's sample ``k``.
+
+        Returns ``(x, y, ox, oy, vx, vy)``: robot positions (R, B) and obstacle centres
+        (K, B) (m), and the evaders' earth-frame velocities (E, B) (m/s) where the
+        controller feeds forward a measured one (``controller.target_velocity =
+        "measured"`` with a sensing imperfection on it; else ``vx, vy`` are empty (0, B):
+        the true velocities stand).  Without a sensing imperfection: the block's true
+        arrays themselves.
+
+        This is the sensing stage (:func:`mesc.imperfections.measure`) run at ``k``: an
+        observation returned after a step describes the state at the start of the next
+        control sample, and this is the measurement the controller gets at that sample
+        when the block advances.  The stage is a function of the true state at ``k``,
+        the delay buffers of the samples before and the held measurement, and writes only
+        the buffer slot of ``k`` and the hold, with that same measurement; so the
+        controller's own call at ``k`` gives the same numbers (idempotent, tested), and
+        the block's true state is put back.  (Where the controller feeds forward the
+        evader's command, the stage's target-velocity part here measures the command held
+        from the sample before, unused: the controller's call at ``k`` rewrites the buffer
+        slot before reading it, and the hold unless the sample drops out, when both calls
+        keep the same hold.)
+        """
+        st = self._st
+        S, W = st.S, st.W
+        vel = bool(st.measured and W.imp[FLAG_VELOCITY])
+        none = np.empty((0, self.num_envs))
+        if not (W.imp[FLAG_POSITION] or vel):
+            return S.x, S.y, S.ox, S.oy, none, none
+        x, y = np.empty_like(S.x), np.empty_like(S.y)
+        ox, oy = np.empty_like(S.ox), np.empty_like(S.oy)
+        vx, vy = np.empty((self.n_e, self.num_envs)), np.empty((self.n_e, self.num_envs))
+        _sense_now(S, W, self.n_p, self.n_e, st.full, st.measured, x, y, ox, oy, vx, vy)
+        return (x, y, ox, oy) + ((vx, vy) if vel else (none, none))
+
     def obstacles(self) -> tuple[np.ndarray, np.ndarray]:
         """Obstacle centres ``(B, K, 2)`` (m) now and radii ``(B, K)`` (m)."""
         S, W = self._st.S, self._st.W
@@ -440,6 +484,53 @@ class GameBatch:
         m = game_metrics(res)
         m["duration_s"] = float(self.time()[lane])
         return m
+
+
+@jit
+def _sense_now(S, W, n_p, n_e, full, measured, x, y, ox, oy, vx, vy):
+    """The sensing stage at the block's sample (:meth:`GameBatch.sensed`): the measured
+    positions into ``x, y`` (R, nl) and ``ox, oy`` (K, nl) (m), the measured target
+    velocities (when the stage measures them) into ``vx, vy`` (E, nl) (m/s); the true
+    state back in ``S``."""
+    fm = measure(S, W, n_p, n_e, S.k[0], full, measured)
+    x[:, :] = S.x
+    y[:, :] = S.y
+    ox[:, :] = S.ox
+    oy[:, :] = S.oy
+    if fm == 2:
+        vx[:, :] = W.mvx
+        vy[:, :] = W.mvy
+    unmeasure(S, W)
+
+
+@jit
+def _start_sensors(S, W, n_p, full):
+    """The sensors of games that start at a later sample of the block (restarted lanes,
+    ``S`` their block) as a game's at sample 0: the delay buffers hold the positions and
+    the evaders' velocities at the start (what a game measures before ``t = delay``;
+    where the controller feeds forward the evader's command, the start velocity stands
+    in for the command before the start), the holds the first measurement without its
+    noise (held if the game's first sample drops out, which a game at sample 0 cannot)."""
+    depth, n_r, nl = S.bufx.shape[0], S.x.shape[0], S.x.shape[1]
+    for ln in range(nl):
+        for j in range(S.hx.shape[0]):
+            px = S.x[j, ln] if j < n_r else S.ox[j - n_r, ln]
+            py = S.y[j, ln] if j < n_r else S.oy[j - n_r, ln]
+            for d in range(depth):
+                S.bufx[d, j, ln] = px
+                S.bufy[d, j, ln] = py
+            S.hx[j, ln] = px + (W.bx[j, ln] if j < n_r else 0.0)
+            S.hy[j, ln] = py + (W.by[j, ln] if j < n_r else 0.0)
+        for e in range(S.hvx.shape[0]):
+            r = n_p + e
+            vx, vy = earth_velocity(
+                S.th[r, ln], S.q3[r, ln], S.q4[r, ln], W.P[ROW.axle_offset, ln], full
+            )
+            for d in range(depth):
+                S.bufvx[d, e, ln] = vx
+                S.bufvy[d, e, ln] = vy
+            S.hvx[e, ln] = vx
+            S.hvy[e, ln] = vy
 
 
 @jit

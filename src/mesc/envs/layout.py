@@ -21,6 +21,14 @@ time                           the fraction of ``max_cycles`` left
 
 Evader ``e`` observes ``self``, every pursuer ``(dx, dy, vx, vy, seen)`` (seen within the
 batch's ``evader_sight``, default everywhere), the obstacles as above, and the time.
+
+Imperfect sensing (``[sensing]``): a pursuer observes what its controller measures at that
+sample (:meth:`mesc.envs.batched.GameBatch.sensed`): every position (its own, the other
+robots', the obstacles') is the measured one, so are ``seen`` and the distances, and an
+evader's velocity is the measured target velocity where the controller feeds one forward
+(``target_velocity = "measured"``).  Its self block (odometry) and the other pursuers'
+velocities are true; so is everything an evader observes ("sensing concerns the
+pursuers").
 """
 
 from __future__ import annotations
@@ -49,11 +57,12 @@ def evader_size(n_p: int, n_o: int) -> int:
     return SELF + MATE * n_p + OBSTACLE * n_o + TIME
 
 
-def observe(gb, robots=None) -> tuple[np.ndarray, np.ndarray]:
+def observe(gb, robots=None, *, true_state: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Observations of the batch ``gb`` (:class:`~mesc.envs.batched.GameBatch`) for the
     robots ``robots`` (engine indices; default all): the pursuers among them
     ``(B, n, pursuer_size)`` and the evaders ``(B, m, evader_size)``, float32, in the order
-    given (one compiled pass over the block's arrays)."""
+    given (one compiled pass over the block's arrays).  The pursuers' observations see the
+    measurements (module docstring), or the true state with ``true_state``."""
     st = gb._st
     S, W = st.S, st.W
     B, n_p, n_e, n_o = gb.num_envs, gb.n_p, gb.n_e, gb.n_o
@@ -62,10 +71,15 @@ def observe(gb, robots=None) -> tuple[np.ndarray, np.ndarray]:
     out_p = np.empty((B, rp.size, pursuer_size(n_p, n_e, n_o)), dtype=np.float32)
     out_e = np.empty((B, re.size, evader_size(n_p, n_o)), dtype=np.float32)
     left = np.clip(1.0 - gb.steps / gb.max_cycles, 0.0, 1.0)
+    if rp.size and not true_state:
+        px, py, pox, poy, pvx, pvy = gb.sensed()
+    else:
+        none = np.empty((0, B))
+        px, py, pox, poy, pvx, pvy = S.x, S.y, S.ox, S.oy, none, none
     _observe(
         S.x, S.y, S.th, S.q3, S.q4, S.q5, st.full, W.P[ROW.axle_offset], S.grp, S.ox, S.oy,
         W.orad, W.P[ROW.d_range2], W.P[ROW.r_obs2], gb.evader_sight2, gb.length_scale, gb.vmax,
-        gb.wmax, left, rp, re, out_p, out_e,
+        gb.wmax, left, rp, re, out_p, out_e, px, py, pox, poy, pvx, pvy,
     )  # fmt: skip
     return out_p, out_e
 
@@ -77,15 +91,19 @@ def _unit(v):
 
 @jit
 def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs2, sight2, L,
-             vmax, wmax, left, rp, re, out_p, out_e):  # fmt: skip
+             vmax, wmax, left, rp, re, out_p, out_e, px, py, pox, poy, pvx, pvy):  # fmt: skip
     """The observation table of the module docstring, game by game, of the pursuers ``rp``
-    into ``out_p`` and the evaders ``re`` into ``out_e``."""
+    into ``out_p`` and the evaders ``re`` into ``out_e``.  The pursuers see the robot
+    positions ``px, py`` (R, B), the obstacle centres ``pox, poy`` (K, B) (m) and, unless
+    they are empty (0, B), the evaders' velocities ``pvx, pvy`` (E, B) (m/s); the evaders
+    the true ``x, y, ox, oy``."""
     n_r, nb = x.shape
     n_p = grp.shape[0]
     n_e = n_r - n_p
     n_o = ox.shape[0]
     vx = np.empty(n_r)
     vy = np.empty(n_r)
+    measured_v = pvx.shape[0] > 0
     for b in range(nb):
         a = a_off[b]
         for r in range(n_r):  # earth-frame velocities (the full model's states)
@@ -106,6 +124,7 @@ def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs
             else:
                 r = re[row - rp.shape[0]]
                 out = out_e[b, row - rp.shape[0]]
+            X, Y, OX, OY = (px, py, pox, poy) if r < n_p else (x, y, ox, oy)
             c = math.cos(th[r, b])
             s = math.sin(th[r, b])
             if full:
@@ -123,20 +142,24 @@ def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs
             j = SELF
             if r < n_p:
                 for e in range(n_e):
-                    dx = x[n_p + e, b] - x[r, b]
-                    dy = y[n_p + e, b] - y[r, b]
+                    dx = X[n_p + e, b] - X[r, b]
+                    dy = Y[n_p + e, b] - Y[r, b]
                     f = 1.0 / (L + math.sqrt(dx * dx + dy * dy))
                     out[j] = dx * f
                     out[j + 1] = dy * f
-                    out[j + 2] = vx[n_p + e]
-                    out[j + 3] = vy[n_p + e]
+                    if measured_v:
+                        out[j + 2] = _unit(pvx[e, b] / vmax)
+                        out[j + 3] = _unit(pvy[e, b] / vmax)
+                    else:
+                        out[j + 2] = vx[n_p + e]
+                        out[j + 3] = vy[n_p + e]
                     out[j + 4] = 1.0 if grp[r, b] == e else 0.0
                     j += EVADER
             for m in range(n_p):
                 if m == r:
                     continue
-                dx = x[m, b] - x[r, b]
-                dy = y[m, b] - y[r, b]
+                dx = X[m, b] - X[r, b]
+                dy = Y[m, b] - Y[r, b]
                 d2 = dx * dx + dy * dy
                 if r < n_p:
                     seen = d2 < (drange2[b] if grp[m, b] == grp[r, b] else robs2[b])
@@ -154,8 +177,8 @@ def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs
                         out[j + q] = 0.0
                 j += MATE
             for k in range(n_o):
-                dx = ox[k, b] - x[r, b]
-                dy = oy[k, b] - y[r, b]
+                dx = OX[k, b] - X[r, b]
+                dy = OY[k, b] - Y[r, b]
                 d2 = dx * dx + dy * dy
                 if d2 < robs2[b]:
                     f = 1.0 / (L + math.sqrt(d2))

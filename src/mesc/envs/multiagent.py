@@ -144,8 +144,9 @@ class BatchedParallelEnv:
 
     def state(self) -> np.ndarray:
         """The global state of every game, ``(B, S)`` float32: every robot's observation
-        (pursuers, then evaders), concatenated."""
-        obs_p, obs_e = layout.observe(self.game)
+        (pursuers, then evaders), concatenated, built from the true state (a centralised
+        critic's privileged view: no sensing imperfection)."""
+        obs_p, obs_e = layout.observe(self.game, true_state=True)
         b = self.num_envs
         return np.concatenate([obs_p.reshape(b, -1), obs_e.reshape(b, -1)], axis=1)
 

@@ -7,10 +7,11 @@ follow the scenario's laws at every 5 ms sample).  An action ``(a_x, a_y)`` in [
 for ``frame_skip`` samples and limited by magnitude to the speed limit as every command;
 an agent left out of a step's actions commands zero.  Observations: :mod:`mesc.envs.layout`;
 rewards: :class:`mesc.envs.Rewards`; the global state (``state()``, ``state_space``): every
-robot's observation, concatenated.  An episode ends for every agent on encirclement, a
-capture, a contact of the pursuers or a numerical blow-up (terminated) or after
-``max_cycles`` steps (truncated); ``infos[agent]["metrics"]`` then holds the game metrics of
-``mesc run``.  ``reset(seed=s)`` plays the game of seed ``s``; ``reset()`` draws a new game.
+robot's observation of the true state, concatenated (under imperfect sensing, ``[sensing]``,
+the pursuers' own observations see their measurements).  An episode ends for every agent
+on encirclement, a capture, a contact of the pursuers or a numerical blow-up (terminated)
+or after ``max_cycles`` steps (truncated); ``infos[agent]["metrics"]`` then holds the game
+metrics of ``mesc run``.  ``reset(seed=s)`` plays the game of seed ``s``; ``reset()`` draws a new game.
 """
 
 from __future__ import annotations
@@ -173,7 +174,8 @@ class MescParallelEnv(ParallelEnv):
         )
 
     def state(self) -> np.ndarray:
-        """Global state: every robot's observation, concatenated (float32, in [-1, 1])."""
+        """Global state: every robot's observation of the true state, concatenated
+        (float32, in [-1, 1])."""
         if self.game.stepper is None:
             raise ParameterError("call reset() first")
         return self.env.state()[0]
