@@ -161,3 +161,39 @@ def test_pursuer_speeds_command_capped_robot_may_exceed(exp_c):
     assert sp["max_command_m_s"] == pytest.approx(2.5, rel=1e-9)
     assert sp["max_command_m_s"] <= 2.5 * (1 + 1e-12)
     assert sp["median_speed_m_s"] < 2.5
+
+
+@pytest.mark.parametrize("wheel", [np.inf, 20.0], ids=["command_limit_only", "true_limit"])
+def test_report_gives_the_true_speed_limit_beside_the_command_limit(wheel):
+    """The C1 lines of report.md name the limits of the game actually run (from its
+    parameters): the command limit, the true limit (wheel speed and top speed
+    ``wheel_radius * wheel_speed_limit``, or none) and the highest speed reached."""
+    from mesc.experiments import pursuer_speeds
+    from mesc.metrics import game_metrics
+    from mesc.params import ActuationParams
+    from mesc.report import _fmt, _jsonable, report_markdown
+
+    sc = scenario_c(1, ExperimentSettings(duration_c=10.0))
+    sc = sc.replace(actuation=ActuationParams(wheel_speed_limit=wheel))
+    res = simulate(sc)
+    m = game_metrics(res)
+    m["pursuer_speed"] = sp = pursuer_speeds(res)
+    assert sp["speed_limit_m_s"] == sc.robot.speed_limit == 2.5
+    _jsonable(m)  # metrics.json takes it (no inf)
+    text = report_markdown(
+        {"C1": m, "paper": PAPER, "settings": {"model": "full"}}, {}, ExperimentSettings()
+    )
+    (line,) = [s for s in text.splitlines() if s.startswith("Speeds (nominal game")]
+    assert "caps the ESC command at 2.5 m/s" in line
+    assert f"the pursuers reach up to {_fmt(sp['max_speed_m_s'])} m/s" in line
+    if np.isinf(wheel):
+        assert sp["wheel_speed_limit_rad_s"] is None and sp["top_speed_m_s"] is None
+        assert sp["limits_used"] == "command"
+        assert "limits used: command)" in line and "no true speed limit" in line
+    else:
+        top = sc.robot.wheel_radius * wheel
+        assert sp["wheel_speed_limit_rad_s"] == wheel and sp["top_speed_m_s"] == top == 2.0
+        assert sp["limits_used"] == "command and wheel speed"
+        assert "limits used: command and wheel speed" in line
+        assert "actuation.wheel_speed_limit) is 20 rad/s per wheel, a top speed of 2 m/s" in line
+        assert sp["max_speed_m_s"] <= top * (1 + 1e-9)  # no robot faster than its top speed

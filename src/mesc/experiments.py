@@ -235,7 +235,12 @@ def pursuer_speeds(result: Result, b: int = 0) -> dict:
 
     The speed limit (``RobotParams.speed_limit``) caps the ESC command handed to the
     autopilot; the robot cruises at ``k1 k_way T`` = 0.985 of its command and may overshoot
-    in turns.  Returns ``speed_limit_m_s``, ``max_command_m_s`` (largest commanded speed),
+    in turns.  The robot's true speed limit is its wheels' (``actuation.wheel_speed_limit``,
+    rad/s; top speed ``wheel_radius`` times it), ``inf`` in the paper's model.  Returns
+    ``speed_limit_m_s`` (the command limit), ``wheel_speed_limit_rad_s`` and
+    ``top_speed_m_s`` (the true limit; None where there is none), ``limits_used``
+    ("command", "wheel speed", "command and wheel speed" or "none": the limits of the
+    game, from its parameters), ``max_command_m_s`` (largest commanded speed),
     ``time_at_limit_s`` (recorded time with a pursuer's command at the limit, summed over
     pursuers; sample spacing times count), ``max_speed_m_s`` (largest speed a pursuer
     reached) and ``max_speed_t_s`` (when), ``time_above_limit_s`` (recorded time with a
@@ -248,10 +253,19 @@ def pursuer_speeds(result: Result, b: int = 0) -> dict:
     speed = np.hypot(st["vx"][b, :, :n_p], st["vy"][b, :, :n_p])
     cmd = np.linalg.norm(result.command[b, :, :n_p], axis=-1)
     limit = float(result.batch.params[b, ROW.speed_limit])
+    wheel = float(result.batch.params[b, ROW.wheel_speed_limit])
+    radius = float(result.batch.params[b, ROW.wheel_radius])
+    true_limit = bool(np.isfinite(wheel))
+    used = [
+        name for name, on in (("command", np.isfinite(limit)), ("wheel speed", true_limit)) if on
+    ]
     dt = float(result.t[1] - result.t[0]) if len(result.t) > 1 else 0.0
     at_limit = cmd >= limit * (1.0 - 1e-9) if np.isfinite(limit) else np.zeros_like(cmd, bool)
     return {
         "speed_limit_m_s": limit,
+        "wheel_speed_limit_rad_s": wheel if true_limit else None,
+        "top_speed_m_s": radius * wheel if true_limit else None,
+        "limits_used": " and ".join(used) or "none",
         "max_command_m_s": float(cmd.max()),
         "time_at_limit_s": float(at_limit.sum() * dt),
         "max_speed_m_s": float(speed.max()),

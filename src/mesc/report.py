@@ -279,15 +279,28 @@ def _equal_gains_text(b: dict) -> list[str]:
     ]
 
 
+def _true_limit(sp: dict) -> str:
+    """The robots' true speed limit of a ``pursuer_speed`` dict, in words."""
+    wheel = sp.get("wheel_speed_limit_rad_s")
+    if wheel is None:
+        return "no true speed limit (actuation.wheel_speed_limit = inf, the paper's model)"
+    return (
+        f"the true speed limit (actuation.wheel_speed_limit) is {_fmt(wheel)} rad/s per "
+        f"wheel, a top speed of {_fmt(sp['top_speed_m_s'])} m/s"
+    )
+
+
 def _ensemble_lines(c: dict, pc: dict) -> list[str]:
     lines = []
     if "pursuer_speed" in c:
         sp = c["pursuer_speed"]
         lines += [
-            f"Speeds (nominal game): the speed limit caps the ESC command at "
+            f"Speeds (nominal game; limits used: {sp['limits_used']}): the command limit "
+            f"(robot.speed_limit) caps the ESC command at "
             f"{_fmt(sp['speed_limit_m_s'])} m/s (commands at the limit for "
-            f"{_fmt(sp['time_at_limit_s'])} pursuer-seconds); the pursuers reach up to "
-            f"{_fmt(sp['max_speed_m_s'])} m/s (faster than the limit for "
+            f"{_fmt(sp['time_at_limit_s'])} pursuer-seconds); {_true_limit(sp)}; the "
+            f"pursuers reach up to "
+            f"{_fmt(sp['max_speed_m_s'])} m/s (faster than the command limit for "
             f"{_fmt(sp['time_above_limit_s'])} pursuer-seconds; fastest at "
             f"{_fmt(sp['max_speed_t_s'])} s), median {_fmt(sp['median_speed_m_s'])} m/s. "
             f"The turn-rate limit caps the autopilot's omega_c at "
@@ -314,7 +327,9 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
         f"Plant model: **{metrics['settings']['model']}**; sampling time T = 0.005 s, RK4; "
         f"limits on the commands: speed {esc_robot.speed_limit:g} m/s (the ESC command), turn rate "
         f"{esc_robot.turn_rate_limit:g} rad/s (the autopilot's omega_c) in B and C (not in the "
-        "paper, see the interpretation notes; the speeds the robots reach are under C1 and C2); "
+        "paper, see the interpretation notes; they cap commands, not the robots: the robots' "
+        "true speed limit, actuation.wheel_speed_limit, and the speeds they reach are under "
+        "C1 and C2); "
         "the scenario files are `mesc/scenarios/*.toml`.",
         "",
     ]
