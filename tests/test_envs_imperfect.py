@@ -310,3 +310,30 @@ def test_a_restarted_game_measures_its_start_until_the_delay_has_passed():
             np.testing.assert_array_equal(got[:, 1], want)
         gb.step(u)
     assert not np.array_equal(gb._st.S.x[:, 1], start[0])  # the robots did move
+
+
+def test_a_restarted_noisy_game_draws_what_it_draws_alone():
+    """Every random imperfection on (position and velocity noise, bias, dropout, torque
+    noise, a correlated force): a game restarted in a running block (its lane's clock
+    ``W.k0``) ends where the same game run alone by ``simulate`` ends, bit for bit."""
+    from mesc.params import ActuationParams, DisturbanceParams
+
+    tpl = _sensing(position_noise=0.1, velocity_noise=0.05, bias=0.02, dropout=0.1).replace(
+        actuation=ActuationParams(torque_noise=0.3),
+        disturbance=DisturbanceParams(force_noise=2.0, force_correlation=0.2),
+    )
+    gb = GameBatch(tpl, 2, learners=[], frame_skip=5)
+    gb.reset([0, 1])
+    none = np.zeros((2, 0, 2))
+    for _ in range(11):
+        gb.step(none)
+    gb.reset_lanes([1], [6])
+    for _ in range(30):
+        gb.step(none)
+    sc = tpl.realize(6)
+    alone = mesc.simulate(
+        sc.replace(simulation=sc.simulation.replace(duration=30 * 5 * DT, record_every=0)),
+        record_every=0,
+        check=False,
+    )
+    np.testing.assert_array_equal(gb.native_state()[1], alone.final_state[0])

@@ -24,7 +24,9 @@ has none, the second lane takes the same values through selects (``x if off else
 so lane ``l`` still gives, bit for bit, what its game gives alone.
 
 **Randomness independent of how the work is split.**  Every random number is a pure
-function of ``(game seed, object, sample, stream)`` (:func:`draw64`, a counter-based
+function of ``(game seed, object, sample, stream)``, the sample on the game's own clock
+(``k - W.k0``: a game restarted in a running block, as the environments do, draws what it
+draws alone) (:func:`draw64`, a counter-based
 generator: three rounds of the SplitMix64 finaliser), so a game's noise is the same
 whatever the batch, the block, the lane, the worker count, the chunk size or the Dask
 cluster.  The game seed is ``Scenario.seed`` after :meth:`mesc.world.Scenario.realize` (in a
@@ -286,17 +288,18 @@ def _measure_one(S, W, j, ln, k, slot, depth, x, y):
     mx = S.bufx[src, j, ln] if kd > 0 else x
     my = S.bufy[src, j, ln] if kd > 0 else y
     seed = P[ROW.noise_seed, ln]
+    kg = k - W.k0[ln]
     sp = P[ROW.position_noise, ln]
     if sp > 0.0:
-        n1, n2 = normal_pair(seed, j, k, STREAM_POSITION)
+        n1, n2 = normal_pair(seed, j, kg, STREAM_POSITION)
         mx = mx + sp * n1
         my = my + sp * n2
     if j < n_r and P[ROW.bias, ln] > 0.0:
         mx = mx + W.bx[j, ln]
         my = my + W.by[j, ln]
     pd = P[ROW.dropout, ln]
-    if pd > 0.0 and k > 0:
-        if uniform(seed, j, k, STREAM_DROPOUT) < pd:
+    if pd > 0.0 and kg > 0:
+        if uniform(seed, j, kg, STREAM_DROPOUT) < pd:
             mx = S.hx[j, ln]
             my = S.hy[j, ln]
     S.hx[j, ln] = mx
@@ -339,7 +342,7 @@ def _measure_rows(S, W, X, Y, SX, SY, j0, robots, k, kd_all):
         if imp[FLAG_POSITION_NOISE]:
             for ln in range(nl):
                 sp = P[ROW.position_noise, ln]
-                n1, n2 = normals_of(mix64(W.keys[STREAM_POSITION, j, ln] ^ np.uint64(k)))
+                n1, n2 = normals_of(mix64(W.keys[STREAM_POSITION, j, ln] ^ np.uint64(k - W.k0[ln])))
                 X[r, ln] = X[r, ln] + sp * n1 if sp > 0.0 else X[r, ln]
                 Y[r, ln] = Y[r, ln] + sp * n2 if sp > 0.0 else Y[r, ln]
         if robots and imp[FLAG_BIAS]:
@@ -347,11 +350,12 @@ def _measure_rows(S, W, X, Y, SX, SY, j0, robots, k, kd_all):
                 on = P[ROW.bias, ln] > 0.0
                 X[r, ln] = X[r, ln] + W.bx[j, ln] if on else X[r, ln]
                 Y[r, ln] = Y[r, ln] + W.by[j, ln] if on else Y[r, ln]
-        if imp[FLAG_DROPOUT] and k > 0:
+        if imp[FLAG_DROPOUT]:
             for ln in range(nl):
                 pd = P[ROW.dropout, ln]
-                u = uniform_of(mix64(W.keys[STREAM_DROPOUT, j, ln] ^ np.uint64(k)))
-                drop = (pd > 0.0) & (u < pd)
+                kg = k - W.k0[ln]
+                u = uniform_of(mix64(W.keys[STREAM_DROPOUT, j, ln] ^ np.uint64(kg)))
+                drop = (pd > 0.0) & (kg > 0) & (u < pd)
                 X[r, ln] = S.hx[j, ln] if drop else X[r, ln]
                 Y[r, ln] = S.hy[j, ln] if drop else Y[r, ln]
         for ln in range(nl):
@@ -409,15 +413,18 @@ def measure(S, W, n_p, n_e, k, full, measured):
         if W.imp[FLAG_VELOCITY_NOISE]:
             for ln in range(nl):
                 sv = P[ROW.velocity_noise, ln]
-                n1, n2 = normals_of(mix64(W.keys[STREAM_VELOCITY, row, ln] ^ np.uint64(k)))
+                n1, n2 = normals_of(
+                    mix64(W.keys[STREAM_VELOCITY, row, ln] ^ np.uint64(k - W.k0[ln]))
+                )
                 W.mvx[e, ln] = W.mvx[e, ln] + sv * n1 if sv > 0.0 else W.mvx[e, ln]
                 W.mvy[e, ln] = W.mvy[e, ln] + sv * n2 if sv > 0.0 else W.mvy[e, ln]
-        if W.imp[FLAG_DROPOUT] and k > 0:
+        if W.imp[FLAG_DROPOUT]:
             # the same event as the robot's position (one dropout covers both)
             for ln in range(nl):
                 pd = P[ROW.dropout, ln]
-                u = uniform_of(mix64(W.keys[STREAM_DROPOUT, row, ln] ^ np.uint64(k)))
-                drop = (pd > 0.0) & (u < pd)
+                kg = k - W.k0[ln]
+                u = uniform_of(mix64(W.keys[STREAM_DROPOUT, row, ln] ^ np.uint64(kg)))
+                drop = (pd > 0.0) & (kg > 0) & (u < pd)
                 W.mvx[e, ln] = S.hvx[e, ln] if drop else W.mvx[e, ln]
                 W.mvy[e, ln] = S.hvy[e, ln] if drop else W.mvy[e, ln]
         for ln in range(nl):
@@ -460,7 +467,7 @@ def actuate(S, W, k):
         if W.imp[FLAG_TORQUE_NOISE]:
             for ln in range(nl):
                 sn = P[ROW.torque_noise, ln]
-                n1, n2 = normals_of(mix64(W.keys[STREAM_TORQUE, r, ln] ^ np.uint64(k)))
+                n1, n2 = normals_of(mix64(W.keys[STREAM_TORQUE, r, ln] ^ np.uint64(k - W.k0[ln])))
                 S.tr[r, ln] = S.tr[r, ln] + sn * n1 if sn > 0.0 else S.tr[r, ln]
                 S.tl[r, ln] = S.tl[r, ln] + sn * n2 if sn > 0.0 else S.tl[r, ln]
         if W.imp[FLAG_TORQUE_LIMIT]:
@@ -493,11 +500,12 @@ def disturb(S, W, k):
         for ln in range(S.x.shape[1]):
             sig = P[ROW.force_noise, ln]
             on = sig > 0.0
-            n1, n2 = normals_of(mix64(W.keys[STREAM_FORCE, r, ln] ^ np.uint64(k)))
+            kg = k - W.k0[ln]
+            n1, n2 = normals_of(mix64(W.keys[STREAM_FORCE, r, ln] ^ np.uint64(kg)))
             decay = P[ROW.force_decay, ln]
             gain = P[ROW.force_gain, ln]
-            fx = ou_step(S.fx[r, ln], n1, k, sig, decay, gain)
-            fy = ou_step(S.fy[r, ln], n2, k, sig, decay, gain)
+            fx = ou_step(S.fx[r, ln], n1, kg, sig, decay, gain)
+            fy = ou_step(S.fy[r, ln], n2, kg, sig, decay, gain)
             fx = fx if on else 0.0
             fy = fy if on else 0.0
             S.fx[r, ln] = fx

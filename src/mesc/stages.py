@@ -159,6 +159,7 @@ BlockWork = namedtuple(
         "mvx", "mvy",  # (E, nl) the measured target velocities
         "fd", "gd",  # (R, nl) generalised force of the disturbance (N, N m)
         "keys",  # (streams, R + K, nl) uint64, the random streams' keys (stream_keys)
+        "k0",  # (nl,) int, the block's sample at which each lane's game started
     ],
 )  # fmt: skip
 
@@ -324,7 +325,7 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
         workspace(n_p, n_e),
         imp, bx, by, np.zeros((n_r, nl)), np.zeros((n_r, nl)), np.zeros((n_o, nl)),
         np.zeros((n_o, nl)), np.zeros((n_e, nl)), np.zeros((n_e, nl)), np.zeros((n_r, nl)),
-        np.zeros((n_r, nl)), stream_keys(P, n_r + n_o),
+        np.zeros((n_r, nl)), stream_keys(P, n_r + n_o), np.zeros(nl, dtype=np.int64),
     )  # fmt: skip
     return S, W
 

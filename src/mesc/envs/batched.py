@@ -25,9 +25,9 @@ clock (its phase at the start of a restarted game is not zero).
 
 Imperfect sensing (``[sensing]``, :mod:`mesc.imperfections`): the pursuers' observations
 are built from what their controller measures (:meth:`GameBatch.sensed`), the evaders'
-from the true state.  A restarted game's noise is drawn on the block's clock (another
-draw of the same law as the game started alone), and its sensors start as a game's at
-sample 0 (:func:`_start_sensors`).
+from the true state.  A restarted game's noise is drawn on its own clock (``W.k0``: the
+same numbers as the game started alone), and its sensors start as a game's at sample 0
+(:func:`_start_sensors`).
 """
 
 from __future__ import annotations
@@ -304,6 +304,7 @@ class GameBatch:
         for name, new in zip(W1._fields, W1, strict=True):
             if name not in _BLOCK_WORK:
                 getattr(W, name)[..., lanes] = new
+        W.k0[lanes] = k  # the games' own clock: their random draws are those of a game alone
         W.moving[0] |= W1.moving[0]
         W.imp[:] |= W1.imp  # the imperfections some lane has: the block's or the new ones
         W.pseen[:] |= W1.pseen  # "in some lane": the block's lanes or the new ones
@@ -510,7 +511,7 @@ def _start_sensors(S, W, n_p, full):
     the evaders' velocities at the start (what a game measures before ``t = delay``;
     where the controller feeds forward the evader's command, the start velocity stands
     in for the command before the start), the holds the first measurement without its
-    noise (held if the game's first sample drops out, which a game at sample 0 cannot)."""
+    noise (overwritten at the game's first sample, which never drops out)."""
     depth, n_r, nl = S.bufx.shape[0], S.x.shape[0], S.x.shape[1]
     for ln in range(nl):
         for j in range(S.hx.shape[0]):
