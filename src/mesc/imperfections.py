@@ -278,41 +278,12 @@ def draw_bias(P, bx, by):
 
 
 @kernel
-def _measure_one(S, W, j, ln, k, slot, depth, x, y):
-    """The measurement of object ``j`` (robots, then obstacles) in lane ``ln`` at sample
-    ``k`` whose true position ``(x, y)`` was just stored in ``slot``; updates the hold."""
-    P = W.P
-    n_r = S.x.shape[0]
-    kd = np.int64(P[ROW.delay_samples, ln])
-    src = max(k - kd, 0) % depth
-    mx = S.bufx[src, j, ln] if kd > 0 else x
-    my = S.bufy[src, j, ln] if kd > 0 else y
-    seed = P[ROW.noise_seed, ln]
-    kg = k - W.k0[ln]
-    sp = P[ROW.position_noise, ln]
-    if sp > 0.0:
-        n1, n2 = normal_pair(seed, j, kg, STREAM_POSITION)
-        mx = mx + sp * n1
-        my = my + sp * n2
-    if j < n_r and P[ROW.bias, ln] > 0.0:
-        mx = mx + W.bx[j, ln]
-        my = my + W.by[j, ln]
-    pd = P[ROW.dropout, ln]
-    if pd > 0.0 and kg > 0:
-        if uniform(seed, j, kg, STREAM_DROPOUT) < pd:
-            mx = S.hx[j, ln]
-            my = S.hy[j, ln]
-    S.hx[j, ln] = mx
-    S.hy[j, ln] = my
-    return mx, my
-
-
-@kernel
 def _measure_rows(S, W, X, Y, SX, SY, j0, robots, k, kd_all):
     """Replace the true positions ``X, Y`` (rows x lanes) of objects ``j0, j0 + 1, ...``
     (robots, or obstacles: ``robots`` False, no bias) by their measurement at sample ``k``
-    (module docstring), after saving them in ``SX, SY``; the same numbers as
-    :func:`_measure_one`, in branch-free passes over the lanes (vectorised).  ``kd_all``:
+    (module docstring), after saving them in ``SX, SY``, in branch-free passes over the
+    lanes (vectorised): delayed, plus noise, plus bias, or the held one where the sample
+    drops out; the hold updated.  ``kd_all``:
     the delay (samples) of every lane, or -1 where the lanes' delays differ."""
     P = W.P
     imp = W.imp
