@@ -6,6 +6,13 @@ benchmarks/make_rl_venv.sh`` builds an environment with both. Usage::
     python examples/train_evader.py --steps 2000000 --num-envs 256 --out results/evader
     python examples/train_evader.py --smoke          # a few seconds: the test suite runs it
 
+The task (:func:`task`): the environments' default game with the pursuers drawn close
+around the evader (their box 20-40 m x 20-40 m, the evader at (30, 30) m), against the
+robust MESC kind by default.  From the default game's starts (30-50 m away) the pursuers
+catch an evader within the 50 s episode only rarely, whatever it does, so nothing is to be
+learnt there; from these starts a standing evader is caught in most games, and how it
+moves decides the game.
+
 The batched environment (``mesc.envs.PursuitVectorEnv``, ``role="evader"``) steps every
 game in one call; :class:`SB3VecEnv` adapts it to SB3's ``VecEnv`` (same-step autoreset:
 the last observation of a finished game is in ``infos[i]["terminal_observation"]``).
@@ -87,6 +94,21 @@ class SB3VecEnv(VecEnv):
         return [indices] if isinstance(indices, int) else list(indices)
 
 
+def task():
+    """The training game: :func:`mesc.envs.batched.default_scenario` with the pursuers
+    drawn in the box ``[20, 40] x [20, 40]`` m around the evader at (30, 30) m, 2 m clear of
+    it and of each other (``random.min_separation``)."""
+    import dataclasses
+
+    from mesc.envs.batched import default_scenario
+
+    sc = default_scenario()
+    spec = dataclasses.replace(
+        sc.random, pursuer_box=((20.0, 40.0), (20.0, 40.0)), min_separation=2.0
+    )
+    return sc.replace(name="evader_close", random=spec)
+
+
 def evaluate(policy, games: int, seed: int, **kwargs) -> dict:
     """Escape rate and time to encirclement over ``games`` seeded games (``policy(obs)`` ->
     actions ``(B, 2)``), with 95 % Wilson intervals for the rate."""
@@ -111,7 +133,7 @@ def evaluate_flee(games: int, seed: int, **kwargs) -> dict:
 
     kw = {k: v for k, v in kwargs.items() if k in ("frame_skip", "max_cycles")}
     kw.setdefault("max_cycles", 1000)
-    sc = with_opponent(load(None), "pursuer", "flee")
+    sc = with_opponent(load(kwargs.get("scenario")), "pursuer", "flee")
     sc = with_opponent(sc, "evader", kwargs.get("opponent"))
     gb = GameBatch(sc, games, learners=[], **kw)
     gb.reset([seed + i for i in range(games)])  # the games of the seeds the evaluations use
@@ -145,18 +167,50 @@ def _stats(caught_t: np.ndarray) -> dict:
     }
 
 
+def plot_curve(curve, opponent: str, path) -> None:
+    """The learning curve: mean return and escape share of the training episodes that
+    ended in each rollout, against the env-steps, as a PNG at ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps, ret, esc = (np.array(c) for c in zip(*curve, strict=True))
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=100)
+    (h1,) = ax.plot(steps, ret, label="mean episode return")
+    ax.set_xlabel("env-steps")
+    ax.set_ylabel("return")
+    ax2 = ax.twinx()
+    (h2,) = ax2.plot(steps, esc, color="tab:orange", label="escape share")
+    ax2.set_ylabel("escape share")
+    ax2.set_ylim(-0.02, 1.02)
+    ax.set_title(f"PPO evader vs {opponent} pursuers")
+    ax.legend(handles=[h1, h2], loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=2_000_000, help="env-steps of training")
     ap.add_argument("--num-envs", type=int, default=256)
     ap.add_argument("--eval-games", type=int, default=1000)
-    ap.add_argument("--opponent", default="mesc", help="controller kind of the pursuers")
+    ap.add_argument("--opponent", default="robust", help="controller kind of the pursuers")
+    ap.add_argument(
+        "--scenario", default=None, help="game file or shipped name (default: the close task)"
+    )
     ap.add_argument("--out", default="results/train_evader")
     ap.add_argument("--smoke", action="store_true", help="a few seconds, for the tests")
     args = ap.parse_args(argv)
     from stable_baselines3 import PPO
 
-    kw = dict(role="evader", opponent=args.opponent, frame_skip=10)
+    kw = dict(
+        scenario=task() if args.scenario is None else args.scenario,
+        role="evader",
+        opponent=args.opponent,
+        frame_skip=10,
+    )
     if args.smoke:
         args.steps, args.num_envs, args.eval_games = 512, 16, 16
         kw["max_cycles"] = 20
@@ -209,23 +263,7 @@ def main(argv=None) -> dict:
         model.save(out / "ppo_evader")
         (out / "result.json").write_text(json.dumps(result, indent=2))
         if curve:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
-
-            steps, ret, esc = (np.array(c) for c in zip(*curve, strict=True))
-            fig, ax = plt.subplots(figsize=(6, 3.5), dpi=100)
-            ax.plot(steps, ret, label="mean episode return")
-            ax.set_xlabel("env-steps")
-            ax.set_ylabel("return")
-            ax2 = ax.twinx()
-            ax2.plot(steps, esc, color="tab:orange", label="escape share")
-            ax2.set_ylabel("escape share")
-            ax.set_title(f"PPO evader vs {args.opponent} pursuers")
-            fig.legend(loc="lower right")
-            fig.tight_layout()
-            fig.savefig(out / "learning_curve.png")
+            plot_curve(curve, args.opponent, out / "learning_curve.png")
     print(json.dumps(result, indent=2))
     return result
 

@@ -3,6 +3,7 @@ single environments, Gymnasium / PettingZoo / SB3 checks, roles, seeding, pickli
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import pickle
 import warnings
@@ -294,3 +295,87 @@ def test_torch_tensors_share_the_arrays_memory():
     t = env._out(arr)  # the wrapping of every output: no copy
     arr[1, 1] = 5.0
     assert t[1, 1].item() == 5.0
+
+
+def _templates():
+    from mesc.evaders import RandomWalk
+    from mesc.world import Obstacle
+
+    tpl = default_scenario()
+    fixed = tpl.replace(random=None)
+    mixed = tpl.replace(  # a fixed obstacle before the drawn ones, pursuer 1 not drawn
+        obstacles=(Obstacle((40.0, 40.0), 2.0),),
+        random=dataclasses.replace(tpl.random, pursuers=(0, 2), obstacles=4),
+        sensing=tpl.sensing.replace(position_noise=0.3),
+    )
+    e = tpl.evaders[0]
+    walker = tpl.replace(
+        evaders=(Evader(e.position, heading=e.heading, speed=e.speed, strategy=RandomWalk(1.0)),)
+    )
+    return {"default": tpl, "fixed": fixed, "mixed": mixed, "walker": walker}
+
+
+@pytest.mark.parametrize("name", ["default", "fixed", "mixed", "walker"])
+def test_restarted_games_pack_as_their_realised_scenarios(name):
+    """A restart's arrays (drawn positions put into one packed game) are those of
+    ``Batch.from_scenarios`` of the realised scenarios, bit for bit; a template that draws a
+    random walk takes the scenarios' way (no packed game to patch)."""
+    from mesc.driver import games_of
+    from mesc.world import Batch
+
+    tpl = _templates()[name]
+    gb = GameBatch(tpl, 2, learners=[], frame_skip=1)
+    seeds = np.array([0, 3, 17, 123456, 9, 2**31 + 5], dtype=np.int64)
+    fast = gb._games_of(seeds)
+    slow = games_of(Batch.from_scenarios([tpl.realize(int(s)) for s in seeds]))
+    assert (gb._proto() is None) == (name == "walker")
+    for field, a, b in zip(slow._fields, slow, fast, strict=True):
+        assert a.shape == b.shape and a.dtype == b.dtype, field
+        np.testing.assert_array_equal(_bits(a), _bits(b), err_msg=field)
+    if name != "fixed":  # the draws differ from seed to seed
+        assert not np.array_equal(fast.state[0], fast.state[1])
+
+
+def test_rewards_are_the_formation_terms_and_the_one_off_events():
+    """Each step's rewards against a NumPy reference: a pursuer gets ``-formation q /
+    max_cycles`` with ``q = e / (e + L)`` of its formation error ``e`` (distance to its
+    target off ``delta_it``, plus its nearest fellow's off ``delta_ij``) and the one-off
+    term of the events first seen at that step, the same for every pursuer; the evader
+    gets minus the mean of its pursuers' rewards."""
+    from mesc.params import ROW
+
+    tpl = _short(default_scenario(), 50.0)
+    close = dataclasses.replace(tpl.random, pursuer_box=((20.0, 40.0), (20.0, 40.0)))
+    tpl = tpl.replace(random=close, controller=tpl.controller.replace(kind="robust"))
+    gb = GameBatch(tpl, 6, learners=[], frame_skip=20, max_cycles=200)
+    gb.reset(list(range(6)))
+    P = gb._st.W.P
+    d_it, d_ij, L = P[ROW.delta_it], P[ROW.delta_ij], gb.length_scale
+    w = gb.rewards.formation / gb.max_cycles
+    seen_one = set()
+    for _ in range(200):
+        gb.step(np.zeros((6, 0, 2)))
+        out = gb.outcome()
+        st = gb.native_state()
+        pos, grp = st[:, :, :2], gb.groups()
+        n_p = gb.n_p
+        for b in range(6):
+            q = np.empty(n_p)
+            for i in range(n_p):
+                e = abs(np.linalg.norm(pos[b, i] - pos[b, n_p + grp[b, i]]) - d_it[b])
+                mates = [j for j in range(n_p) if j != i and grp[b, j] == grp[b, i]]
+                if mates:
+                    near = min(np.linalg.norm(pos[b, i] - pos[b, j]) for j in mates)
+                    e += abs(near - d_ij[b])
+                q[i] = e / (e + L)
+            one = out["rewards"][b, :n_p] + w * q
+            np.testing.assert_allclose(one, one[0], rtol=0, atol=1e-12)
+            seen_one.add(round(float(one[0]), 9))
+            members = grp[b] == 0
+            np.testing.assert_allclose(
+                out["rewards"][b, n_p], -np.mean(out["rewards"][b, :n_p][members]), atol=1e-12
+            )
+        if (out["terminated"] | out["truncated"]).all():
+            break
+    assert seen_one <= {0.0, 1.0, -1.0}
+    assert {1.0, -1.0} & seen_one, "no one-off event in these games: the test tests less"

@@ -394,6 +394,62 @@ class Scenario:
 
         return replace(self, **changes)
 
+    def placements(self, seed: int) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+        """The random placement of :meth:`realize` from ``seed``: the positions (m) of the
+        pursuers listed in :attr:`random` (in that order) and of its random obstacles.
+
+        Rejection sampling, one point at a time: a point is uniform in its box (x, then y)
+        and kept when it is ``min_separation`` clear of everything placed before it (the
+        fixed robots and obstacles, then the points kept), at most ``max_tries`` tries.
+        Empty lists when nothing is random.  The environments' restarts use it directly
+        (:meth:`mesc.envs.batched.BatchedGame.reset_lanes`).
+        """
+        spec = self.random
+        if spec is None:
+            return [], []
+        rng = np.random.default_rng(int(seed))
+        body = self.robot.body_radius
+        sep = spec.min_separation
+        placed: list[tuple[tuple[float, float], float]] = []
+        for i, p in enumerate(self.pursuers):
+            if i not in spec.pursuers:
+                placed.append((p.position, body))
+        placed += [(e.position, body) for e in self.evaders]
+        placed += [(o.position, o.radius) for o in self.obstacles]
+
+        # Generator.uniform(lo, hi) is lo + (hi - lo) * random() in NumPy's C code, one
+        # double of the stream each: the doubles are drawn in blocks (the same stream, the
+        # same numbers where NumPy's build does not fuse that multiply-add, as on x86-64;
+        # a fraction of the cost of a call per coordinate)
+        stream: list[float] = []
+        dist = math.dist
+
+        def draw(box, radius: float, what: str) -> tuple[float, float]:
+            (x0, x1), (y0, y1) = box
+            wx, wy = x1 - x0, y1 - y0
+            for _ in range(spec.max_tries):
+                if len(stream) < 2:
+                    stream[:0] = rng.random(64)[::-1].tolist()
+                pt = (x0 + wx * stream.pop(), y0 + wy * stream.pop())
+                for q, r in placed:
+                    if dist(pt, q) < radius + r + sep:
+                        break
+                else:
+                    placed.append((pt, radius))
+                    return pt
+            raise ScenarioError(
+                f"could not place {what} in {list(map(list, box))} with min_separation "
+                f"{spec.min_separation:g} m after {spec.max_tries} tries; enlarge the box or "
+                "lower `random.min_separation`"
+            )
+
+        drawn_p = [draw(spec.pursuer_box, body, f"pursuers[{i}]") for i in spec.pursuers]
+        drawn_o = [
+            draw(spec.obstacle_box, spec.obstacle_radius, f"random obstacle {k}")
+            for k in range(spec.obstacles)
+        ]
+        return drawn_p, drawn_o
+
     def realize(self, seed: int | None = None) -> Scenario:
         """The concrete game: draw what :attr:`random` asks for, from ``seed``.
 
@@ -415,7 +471,6 @@ class Scenario:
         if self.random is None and not walkers and not walking:
             # nothing to draw; the seed still keys the imperfections' noise
             return self if int(seed) == self.seed else self.replace(seed=int(seed))
-        rng = np.random.default_rng(int(seed))
         evaders = list(self.evaders)
         listed = list(self.obstacles)
         if walkers or walking:
@@ -432,59 +487,12 @@ class Scenario:
         if self.random is None:
             return self.replace(evaders=tuple(evaders), obstacles=tuple(listed), seed=int(seed))
         spec = self.random
-        body = self.robot.body_radius
-        placed: list[tuple[tuple[float, float], float]] = []
+        drawn_p, drawn_o = self.placements(int(seed))
         pursuers = list(self.pursuers)
-        for i, p in enumerate(pursuers):
-            if i not in spec.pursuers:
-                placed.append((p.position, body))
-        placed += [(e.position, body) for e in self.evaders]
-        placed += [(o.position, o.radius) for o in listed]
-
-        # Generator.uniform(lo, hi) is lo + (hi - lo) * random() in NumPy's C code, one
-        # double of the stream each: the doubles are drawn in blocks (the same stream, the
-        # same numbers where NumPy's build does not fuse that multiply-add, as on x86-64;
-        # a fraction of the cost of a call per coordinate)
-        stream: list[float] = []
-
-        def uniform(lo: float, hi: float) -> float:
-            if not stream:
-                stream.extend(rng.random(64)[::-1].tolist())
-            return lo + (hi - lo) * stream.pop()
-
-        def clear(pt: tuple[float, float], radius: float) -> bool:
-            for q, r in placed:
-                if math.dist(pt, q) < radius + r + spec.min_separation:
-                    return False
-            return True
-
-        def draw(box, radius: float, what: str) -> tuple[float, float]:
-            (x0, x1), (y0, y1) = box
-            for _ in range(spec.max_tries):
-                pt = (uniform(x0, x1), uniform(y0, y1))
-                if clear(pt, radius):
-                    placed.append((pt, radius))
-                    return pt
-            raise ScenarioError(
-                f"could not place {what} in {list(map(list, box))} with min_separation "
-                f"{spec.min_separation:g} m after {spec.max_tries} tries; enlarge the box or "
-                "lower `random.min_separation`"
-            )
-
-        for i in spec.pursuers:
-            pursuers[i] = Pursuer(
-                draw(spec.pursuer_box, body, f"pursuers[{i}]"),
-                pursuers[i].heading,
-                pursuers[i].speed,
-                pursuers[i].target,
-            )
-        obstacles = listed + [
-            Obstacle(
-                draw(spec.obstacle_box, spec.obstacle_radius, f"random obstacle {k}"),
-                spec.obstacle_radius,
-            )
-            for k in range(spec.obstacles)
-        ]
+        for i, pt in zip(spec.pursuers, drawn_p, strict=True):
+            p = pursuers[i]
+            pursuers[i] = Pursuer(pt, p.heading, p.speed, p.target)
+        obstacles = listed + [Obstacle(pt, spec.obstacle_radius) for pt in drawn_o]
         return self.replace(
             pursuers=tuple(pursuers),
             evaders=tuple(evaders),

@@ -41,6 +41,7 @@ import numpy as np
 from .._jit import jit
 from ..driver import Stepper, compiled, games_of
 from ..errors import ParameterError
+from ..evaders import strategy_of
 from ..imperfections import FLAG_POSITION, FLAG_VELOCITY, measure, unmeasure
 from ..params import ROW
 from ..robot import earth_velocity, from_native
@@ -253,6 +254,51 @@ class GameBatch:
     def _realize(self, seeds) -> list[Scenario]:
         return [self.template.realize(int(s)) for s in seeds]
 
+    def _games_of(self, seeds: np.ndarray):
+        """The driver's arrays of the games of ``seeds`` (n,): what
+        ``games_of(Batch.from_scenarios(self._realize(seeds)))`` gives, bit for bit.
+
+        Where the template draws only positions (no random walk: every game of it packs
+        alike but for the drawn pursuers' and obstacles' positions and the seed that keys
+        the imperfections' noise), the games are one packed game with those entries
+        replaced (:meth:`mesc.world.Scenario.placements`): a restart then costs the draws,
+        not a scenario's objects (a test checks the two ways agree)."""
+        proto = self._proto()
+        if proto is None:
+            return games_of(Batch.from_scenarios(self._realize(seeds)))
+        G1, rows_p, rows_o = proto
+        n = seeds.shape[0]
+        G = type(G1)(*(np.repeat(a, n, axis=0) for a in G1))
+        tpl = self.template
+        for b in range(n):
+            pts_p, pts_o = tpl.placements(int(seeds[b]))
+            if pts_p:  # the native state's first columns are the pose's (robot.to_native)
+                G.state[b, rows_p, :2] = pts_p
+            if pts_o:
+                G.obs_pos[b, rows_o] = pts_o
+        G.params[:, ROW.noise_seed] = seeds.astype(float)
+        return G
+
+    def _proto(self):
+        """``(games, pursuer rows, obstacle rows)``: one packed game of the template and
+        where its drawn positions go; None where the template draws more than positions."""
+        if not hasattr(self, "_proto_cache"):
+            tpl = self.template
+            walks = any(
+                strategy_of(m.strategy) is not None and strategy_of(m.strategy).realize is not None
+                for m in (*tpl.evaders, *tpl.obstacles)
+            )
+            if walks:
+                self._proto_cache = None
+            else:
+                spec = tpl.random
+                rows_p = np.asarray(spec.pursuers if spec else (), dtype=np.int64)
+                n_fixed = len(tpl.obstacles)
+                rows_o = np.arange(n_fixed, n_fixed + (spec.obstacles if spec else 0))
+                G1 = games_of(Batch.from_scenarios([tpl.realize(0)]))
+                self._proto_cache = (G1, rows_p, rows_o)
+        return self._proto_cache
+
     def reset(self, seeds: Sequence[int]) -> None:
         """Start every lane over with the games of ``seeds`` (B,), at sample 0."""
         arr = np.asarray(seeds, dtype=np.int64).reshape(-1)
@@ -276,7 +322,7 @@ class GameBatch:
         if lanes.size == 0:
             return
         seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
-        sub = games_of(Batch.from_scenarios(self._realize(seeds)))
+        sub = self._games_of(seeds)
         k = st.k
         t0 = k * self.dt
         G, sub = _fit(st.G, sub)
@@ -538,10 +584,14 @@ def _start_sensors(S, W, n_p, full):
 def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen, steps,
              max_cycles, w_dense, w_win, w_col, on_win, on_col, rew, term, trunc):  # fmt: skip
     """One step's rewards ``rew`` (B, R), terminations and truncations (B,) of the block's
-    games (the events first seen now are marked in ``seen`` (B, 3))."""
+    games (the events first seen now are marked in ``seen`` (B, 3)).
+
+    Term by term over the games (inner loops over ``B``, so that they vectorise), each
+    game's arithmetic that of a game-by-game loop."""
     n_p, nb = grp.shape
     n_r = x.shape[0]
-    q = np.empty(n_p)
+    q = np.empty((n_p, nb))
+    one = np.empty(nb)
     for b in range(nb):
         win = (last_out[b] < t_now and active[b]) or math.isfinite(contact_t[1, b])
         col = math.isfinite(contact_t[0, b]) or math.isfinite(contact_t[2, b])
@@ -551,34 +601,37 @@ def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen,
         seen[b, 0] |= win
         seen[b, 1] |= col
         seen[b, 2] |= div
-        for i in range(n_p):
+        one[b] = (w_win if new_win else 0.0) - (w_col if new_col else 0.0)
+        term[b] = div or (on_win and win) or (on_col and col)
+        trunc[b] = steps[b] >= max_cycles and not term[b]
+    for i in range(n_p):
+        for b in range(nb):
             t = n_p + grp[i, b]
             dx = x[i, b] - x[t, b]
             dy = y[i, b] - y[t, b]
-            e = abs(math.sqrt(dx * dx + dy * dy) - d_it[b])
-            near = math.inf
-            for j in range(n_p):
-                if j != i and grp[j, b] == grp[i, b]:
-                    dx = x[i, b] - x[j, b]
-                    dy = y[i, b] - y[j, b]
-                    near = min(near, math.sqrt(dx * dx + dy * dy))
-            if near < math.inf:
-                e += abs(near - d_ij[b])
-            q[i] = e / (e + L)
-        one = (w_win if new_win else 0.0) - (w_col if new_col else 0.0)
-        for i in range(n_p):
-            rew[b, i] = -w_dense * q[i] + one
-        for e in range(n_r - n_p):
+            q[i, b] = abs(math.sqrt(dx * dx + dy * dy) - d_it[b])
+        near = np.full(nb, math.inf)
+        for j in range(n_p):
+            if j == i:
+                continue
+            for b in range(nb):
+                dx = x[i, b] - x[j, b]
+                dy = y[i, b] - y[j, b]
+                d = math.sqrt(dx * dx + dy * dy)
+                near[b] = min(near[b], d) if grp[j, b] == grp[i, b] else near[b]
+        for b in range(nb):
+            e = q[i, b] + abs(near[b] - d_ij[b]) if near[b] < math.inf else q[i, b]
+            q[i, b] = e / (e + L)
+            rew[b, i] = -w_dense * q[i, b] + one[b]
+    for e in range(n_r - n_p):
+        for b in range(nb):
             s = 0.0
             n = 0
             for i in range(n_p):
-                if grp[i, b] == e:
-                    s += q[i]
-                    n += 1
+                s += q[i, b] if grp[i, b] == e else 0.0
+                n += 1 if grp[i, b] == e else 0
             mean = -w_dense * s / n if n > 0 else 0.0
-            rew[b, n_p + e] = -(mean + one)
-        term[b] = div or (on_win and win) or (on_col and col)
-        trunc[b] = steps[b] >= max_cycles and not term[b]
+            rew[b, n_p + e] = -(mean + one[b])
 
 
 @jit
