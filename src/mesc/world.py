@@ -170,6 +170,13 @@ def _strategy(params: object) -> MotionStrategy:
     return st
 
 
+def _drawn(mover: Evader | Obstacle) -> bool:
+    """Whether realising a game draws the mover's motion (a strategy with ``realize``: a
+    random walk)."""
+    st = strategy_of(mover.strategy)
+    return st is not None and st.realize is not None
+
+
 def _motion(mover: Evader | Obstacle) -> Schedule:
     """A mover's schedule (an obstacle's ``__post_init__`` always fills it in)."""
     assert mover.motion is not None
@@ -394,6 +401,12 @@ class Scenario:
 
         return replace(self, **changes)
 
+    @property
+    def draws_motions(self) -> bool:
+        """Whether :meth:`realize` draws some evader's or obstacle's motion (a random walk),
+        beyond the positions of :meth:`placements`."""
+        return any(_drawn(e) for e in self.evaders) or any(_drawn(o) for o in self.obstacles)
+
     def placements(self, seed: int) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
         """The random placement of :meth:`realize` from ``seed``: the positions (m) of the
         pursuers listed in :attr:`random` (in that order) and of its random obstacles.
@@ -402,7 +415,7 @@ class Scenario:
         and kept when it is ``min_separation`` clear of everything placed before it (the
         fixed robots and obstacles, then the points kept), at most ``max_tries`` tries.
         Empty lists when nothing is random.  The environments' restarts use it directly
-        (:meth:`mesc.envs.batched.BatchedGame.reset_lanes`).
+        (:meth:`mesc.envs.batched.GameBatch.reset_lanes`).
         """
         spec = self.random
         if spec is None:
@@ -458,13 +471,8 @@ class Scenario:
         also keys the noise of the imperfections, :mod:`mesc.imperfections`). The same seed
         always gives the same game.
         """
-
-        def drawn(mover) -> bool:
-            st = strategy_of(mover.strategy)
-            return st is not None and st.realize is not None
-
-        walkers = [j for j, e in enumerate(self.evaders) if drawn(e)]
-        walking = [k for k, o in enumerate(self.obstacles) if drawn(o)]
+        walkers = [j for j, e in enumerate(self.evaders) if _drawn(e)]
+        walking = [k for k, o in enumerate(self.obstacles) if _drawn(o)]
         seed = self.seed if seed is None else seed
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ScenarioError(f"`seed` must be a non-negative integer, got {seed!r}")

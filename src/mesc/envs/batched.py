@@ -41,7 +41,6 @@ import numpy as np
 from .._jit import jit
 from ..driver import Stepper, compiled, games_of
 from ..errors import ParameterError
-from ..evaders import strategy_of
 from ..imperfections import FLAG_POSITION, FLAG_VELOCITY, measure, unmeasure
 from ..params import ROW
 from ..robot import earth_velocity, from_native
@@ -284,11 +283,7 @@ class GameBatch:
         where its drawn positions go; None where the template draws more than positions."""
         if not hasattr(self, "_proto_cache"):
             tpl = self.template
-            walks = any(
-                strategy_of(m.strategy) is not None and strategy_of(m.strategy).realize is not None
-                for m in (*tpl.evaders, *tpl.obstacles)
-            )
-            if walks:
+            if tpl.draws_motions:
                 self._proto_cache = None
             else:
                 spec = tpl.random
