@@ -205,3 +205,49 @@ def test_killed_parent_workers_exit_by_themselves(tmp_path):
     proc.kill()  # kill -9: no handler runs in the parent
     proc.communicate(timeout=30)
     assert _wait_gone(kids, 5.0) == set(), "orphaned workers still running 5 s after kill -9"
+
+
+_SIGNAL_WHILE_A_WORKER_STARTS = """
+import os, signal, sys
+import multiprocessing.util as util
+
+spawn = util.spawnv_passfds
+
+
+def spawn_then_signal(path, args, passfds):
+    pid = spawn(path, args, passfds)
+    if any("spawn_main" in os.fsdecode(a) for a in args):  # a worker, not the tracker
+        print(pid, file=sys.stdout, flush=True)
+        # SIGTERM lands after the worker process exists, before the parent has sent it
+        # what it needs to start (the window of the flaky interruption tests)
+        os.kill(os.getpid(), signal.SIGTERM)
+    return pid
+
+
+util.spawnv_passfds = spawn_then_signal
+from mesc.cli import entry
+
+sys.argv = ["mesc", *sys.argv[1:]]
+entry()
+"""
+
+
+def test_signal_while_a_worker_starts_leaves_no_traceback_and_no_worker(tmp_path):
+    """A signal while the pool starts a worker (spawn) waits until the worker is started
+    and known to the clean-up: without that the half-started worker read a closed pipe
+    and printed ``EOFError: Ran out of input`` on the shared stderr (and ran on alone)."""
+    out = tmp_path / "s"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _SIGNAL_WHILE_A_WORKER_STARTS, *SWEEP, "--workers", "2",
+         "--out", str(out)],
+        cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    stdout, err = proc.communicate(timeout=120)
+    workers = {int(line) for line in stdout.split()}
+    assert workers, "no worker was started"
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "Traceback" not in err, err
+    assert err.strip().splitlines()[-1].startswith("mesc: interrupted (SIGTERM)"), err
+    assert _wait_gone(workers, 10.0) == set(), "a worker outlived the sweep"
+    assert _leftovers(tmp_path) == []

@@ -730,6 +730,8 @@ def _run_pool(
     import threading
     from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
+    from ._output import critical
+
     ctx = mp.get_context("spawn")
     others = {p.pid for p in mp.active_children()}  # the caller's own, left alone
     pool = ProcessPoolExecutor(
@@ -739,8 +741,13 @@ def _run_pool(
     running: dict[Future, tuple[int, int, int]] = {}
 
     def fill(n: int) -> None:
-        for block in itertools.islice(todo, n):
-            running[pool.submit(run_rows, manifest, block[1], block[2], mods)] = block
+        # a submit may start a worker process: a signal is not let in while one starts
+        # (the CLI's handler waits until the section ends), else the worker is left
+        # half-started, unknown to the clean-up below, and prints the parent's broken
+        # pipe ("EOFError: Ran out of input") as a traceback on the shared stderr
+        with critical():
+            for block in itertools.islice(todo, n):
+                running[pool.submit(run_rows, manifest, block[1], block[2], mods)] = block
 
     main = threading.current_thread() is threading.main_thread()
     try:
@@ -763,9 +770,16 @@ def _run_pool(
         procs = [p for p in mp.active_children() if p.pid not in others]
         for proc in procs:
             proc.terminate()
+        # the pool's manager thread closes its wake-up pipe once it sees the workers gone,
+        # and concurrent.futures' exit handler writes to that pipe: CPython 3.11 races the
+        # two ("OSError: [Errno 9] Bad file descriptor" at exit), so the thread is let end
+        # first (taken before the shutdown, which forgets it)
+        manager = getattr(pool, "_executor_manager_thread", None)  # private: best effort
         pool.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             proc.join(5)
+        if manager is not None:
+            manager.join(5)
         raise
     pool.shutdown(wait=True)
 

@@ -228,6 +228,7 @@ class GameBatch:
         self.wmax = float(wmax) if math.isfinite(wmax) else 3.0
         self.stepper: Stepper | None = None
         self.seeds = np.zeros(self.num_envs, dtype=np.int64)
+        self._proto_cache: tuple | None | bool = False  # _proto(): False until first used
 
     def __getstate__(self) -> dict:
         # the stepper holds compiled functions: pickle its arrays, rebuild it on load
@@ -281,7 +282,7 @@ class GameBatch:
     def _proto(self):
         """``(games, pursuer rows, obstacle rows)``: one packed game of the template and
         where its drawn positions go; None where the template draws more than positions."""
-        if not hasattr(self, "_proto_cache"):
+        if self._proto_cache is False:  # not looked at yet
             tpl = self.template
             if tpl.draws_motions:
                 self._proto_cache = None
