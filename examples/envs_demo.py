@@ -18,7 +18,9 @@ def play(policy_name: str, seed: int) -> tuple[dict, dict]:
         policies = me.default_policies(env)
     else:
         policies = {a: me.RandomPolicy(env, a, seed=seed) for a in env.possible_agents}
-        policies.update({a: p for a, p in me.default_policies(env).items() if a.startswith("evader")})
+        policies.update(
+            {a: p for a, p in me.default_policies(env).items() if a.startswith("evader")}
+        )
     returns = dict.fromkeys(env.possible_agents, 0.0)
     info = {}
     while env.agents:

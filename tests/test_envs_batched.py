@@ -63,6 +63,30 @@ def test_a_batch_without_learners_is_simulate_also_in_a_restarted_lane():
     )
 
 
+def test_a_run_of_restarted_lanes_is_the_same_given_in_any_order():
+    """Restarting lanes 1-3 given as a run (assigned through a slice) or out of order (an
+    index array) leaves the same block, bit for bit, and a restarted lane plays its seed's
+    game as ``simulate`` does."""
+    tpl = default_scenario()
+    none = np.zeros((5, 0, 2))
+    blocks = []
+    for lanes, seeds in (([1, 2, 3], [7, 8, 9]), ([3, 1, 2], [9, 7, 8])):
+        gb = GameBatch(tpl, 5, learners=[], frame_skip=3)
+        gb.reset([0, 1, 2, 3, 4])
+        for _ in range(20):
+            gb.step(none)
+        gb.reset_lanes(lanes, seeds)
+        for _ in range(25):
+            gb.step(none)
+        blocks.append(gb)
+    a, b = (gb.stepper for gb in blocks)
+    for part_a, part_b in ((a.S, b.S), (a.G, b.G)):  # (the work arrays W hold scratch)
+        for name, x, y in zip(part_a._fields, part_a, part_b, strict=True):
+            np.testing.assert_array_equal(_bits(x), _bits(y), err_msg=name)
+    final = _final(tpl.realize(8), 25 * 3 * blocks[0].dt)
+    np.testing.assert_array_equal(_bits(blocks[0].native_state()[2]), _bits(final))
+
+
 @pytest.mark.parametrize("kind", kinds())
 def test_evader_learner_against_every_kind_is_simulate(kind):
     """The learner is the evader; the pursuers run the registered kind ``kind`` through the

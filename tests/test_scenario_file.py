@@ -76,26 +76,79 @@ def test_random_draws_are_deterministic_and_keep_apart():
         assert -20 <= p.position[0] <= 20 and -5 <= p.position[1] <= 15
 
 
+def _rejection_oracle(sc, seed):
+    """Plain rejection sampling with ``Generator.uniform`` per coordinate, in Python."""
+    spec = sc.random
+    body = sc.robot.body_radius
+    rng = np.random.default_rng(seed)
+    placed = [(p.position, body) for i, p in enumerate(sc.pursuers) if i not in spec.pursuers]
+    placed += [(e.position, body) for e in sc.evaders] + [
+        (o.position, o.radius) for o in sc.obstacles
+    ]
+    want = []
+    for box, radius, n in (
+        (spec.pursuer_box, body, len(spec.pursuers)),
+        (spec.obstacle_box, spec.obstacle_radius, spec.obstacles),
+    ):
+        for _ in range(n):
+            while True:
+                pt = (float(rng.uniform(*box[0])), float(rng.uniform(*box[1])))
+                if all(
+                    np.hypot(*np.subtract(pt, q)) >= radius + r + spec.min_separation
+                    for q, r in placed
+                ):
+                    break
+            placed.append((pt, radius))
+            want.append(pt)
+    return want
+
+
 def test_random_draws_are_rejection_sampling_with_rng_uniform():
     """The draw is plain rejection sampling with ``Generator.uniform`` per coordinate (the
     engine draws the stream in blocks; a seed's game must not depend on that)."""
     sc = shipped("PEG_random")
-    spec = sc.random
-    for seed in (0, 7, 123456):
-        rng = np.random.default_rng(seed)
-        placed = [((0.0, 0.0), 0.3), (sc.evaders[0].position, 0.3)]
-        want = []
-        for box, radius, n in ((spec.pursuer_box, 0.3, 2), (spec.obstacle_box, 1.0, 10)):
-            for _ in range(n):
-                while True:
-                    pt = (float(rng.uniform(*box[0])), float(rng.uniform(*box[1])))
-                    if all(np.hypot(*np.subtract(pt, q)) >= radius + r + 1.0 for q, r in placed):
-                        break
-                placed.append((pt, radius))
-                want.append(pt)
+    for seed in (0, 7, 123456, 2**31 - 2, 2**40 + 3):
         g = sc.realize(seed)
         got = [p.position for p in g.pursuers[1:]] + [o.position for o in g.obstacles]
-        assert got == want  # the same numbers, not close ones
+        assert got == _rejection_oracle(sc, seed)  # the same numbers, not close ones
+
+
+def test_placements_of_many_seeds_equal_the_oracle_also_with_many_rejections(monkeypatch):
+    """:meth:`Scenario.placements_of` (one compiled pass) gives each seed's own draw,
+    where rejections are rare (PEG_random) and where they are frequent enough that the
+    first stream of a game runs short and is drawn again longer (a crowded box)."""
+    from mesc.world import RandomSpec
+
+    peg = shipped("PEG_random")
+    crowded = peg.replace(
+        random=RandomSpec(
+            pursuers=(1, 2), pursuer_box=((-3.0, 3.0), (-2.0, 2.0)), obstacles=12,
+            obstacle_box=((10.0, 22.0), (10.0, 22.0)), obstacle_radius=1.0,
+            min_separation=0.5,
+        )
+    )  # fmt: skip
+    from mesc import placing
+
+    widths = []
+    place = placing.place
+
+    def spy(streams, *args):
+        widths.append(streams.shape[1])
+        return place(streams, *args)
+
+    monkeypatch.setattr(placing, "place", spy)
+    for sc, seeds in ((peg, range(200)), (crowded, range(60))):
+        widths.clear()
+        pts_p, pts_o = sc.placements_of(list(seeds))
+        assert len(widths) == (1 if sc is peg else 2)  # the crowded games were redrawn
+        for j, seed in enumerate(seeds):
+            want = _rejection_oracle(sc, seed)
+            got = [tuple(p) for p in pts_p[j].tolist()] + [tuple(p) for p in pts_o[j].tolist()]
+            assert got == want, seed
+            assert sc.placements(seed) == (
+                want[: len(sc.random.pursuers)],
+                want[len(sc.random.pursuers) :],
+            )
 
 
 def test_same_file_and_seed_give_bit_identical_trajectories():

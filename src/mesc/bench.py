@@ -344,6 +344,8 @@ def single_env_rate(frame_skip: int = 1, seconds: float = 2.0) -> float:
     env = parallel_env(frame_skip=frame_skip)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
+    for _ in range(3):  # warm up (a compile or cache load is not timed), as env_rate
+        env.step({a: rng.uniform(-1.0, 1.0, 2).astype(np.float32) for a in env.agents})
     n, t = 0, 0.0
     while t < seconds:
         t0 = time.perf_counter()

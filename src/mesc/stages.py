@@ -157,7 +157,8 @@ BlockWork = namedtuple(
         "bx", "by",  # (R, nl) each robot's position bias
         "sx", "sy", "sox", "soy",  # (R, nl), (K, nl) true positions while measured ones rule
         "mvx", "mvy",  # (E, nl) the measured target velocities
-        "fd", "gd",  # (R, nl) generalised force of the disturbance (N, N m)
+        "fd", "gd",  # (R, nl) generalised force of the disturbance (N, N m); plus the wheels'
+        # after integrate
         "keys",  # (streams, R + K, nl) uint64, the random streams' keys (stream_keys)
         "k0",  # (nl,) int, the block's sample at which each lane's game started
     ],
@@ -746,8 +747,14 @@ def integrate(S, W, full, euler):
             f, g = wheel_force(
                 S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
             )
-            # W.fd, W.gd are 0 where a lane has no force (disturb)
-            _rk4_series_lane(S, W, r, ln, f + W.fd[r, ln], g + W.gd[r, ln], dt, full)
+            # W.fd, W.gd are 0 where a lane has no force (disturb); they become the total
+            W.fd[r, ln] = f + W.fd[r, ln]
+            W.gd[r, ln] = g + W.gd[r, ln]
+    # a separate pass: the step reading the torques and the force in one loop reads too
+    # many arrays for the compiler to vectorise it (a third of a step slower, measured)
+    for r in range(n_r if dist else 0):
+        for ln in range(nl):
+            _rk4_series_lane(S, W, r, ln, W.fd[r, ln], W.gd[r, ln], dt, full)
     for r in range(0 if dist else n_r):
         for ln in range(nl):
             f, g = wheel_force(
@@ -764,9 +771,9 @@ def integrate(S, W, full, euler):
                 f, g = wheel_force(
                     S.tr[r, ln], S.tl[r, ln], P[ROW.inv_wheel_radius, ln], P[ROW.half_width, ln]
                 )
-                if dist and P[ROW.force_noise, ln] > 0.0:
-                    f = f + W.fd[r, ln]
-                    g = g + W.gd[r, ln]
+                if dist and P[ROW.force_noise, ln] > 0.0:  # the total, from above
+                    f = W.fd[r, ln]
+                    g = W.gd[r, ln]
                 (W.n0[r, ln], W.n1[r, ln], W.n2[r, ln], W.n3[r, ln], W.n4[r, ln], W.n5[r, ln]) = rk4_step_cs(
                     S.x[r, ln], S.y[r, ln], S.th[r, ln], S.q3[r, ln], S.q4[r, ln], S.q5[r, ln],
                     W.cc[r, ln], W.sn[r, ln], f, g, dt, P[ROW.axle_offset, ln],

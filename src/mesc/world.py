@@ -410,58 +410,51 @@ class Scenario:
     def placements(self, seed: int) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
         """The random placement of :meth:`realize` from ``seed``: the positions (m) of the
         pursuers listed in :attr:`random` (in that order) and of its random obstacles.
+        Empty lists when nothing is random.  :meth:`placements_of` for many seeds."""
+        pts_p, pts_o = self.placements_of([seed])
+        return [tuple(p) for p in pts_p[0].tolist()], [tuple(p) for p in pts_o[0].tolist()]
 
-        Rejection sampling, one point at a time: a point is uniform in its box (x, then y)
-        and kept when it is ``min_separation`` clear of everything placed before it (the
-        fixed robots and obstacles, then the points kept), at most ``max_tries`` tries.
-        Empty lists when nothing is random.  The environments' restarts use it directly
+    def placements_of(self, seeds) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`placements` of every seed of ``seeds`` (n,): the drawn pursuers' positions
+        ``(n, len(random.pursuers), 2)`` and the random obstacles' ``(n, random.obstacles,
+        2)`` (m), in one compiled pass (:func:`mesc.placing.place`).
+
+        Rejection sampling, one point at a time, from ``numpy.random.default_rng(seed)``: a
+        point is uniform in its box (x, then y) and kept when it is ``min_separation`` clear
+        of everything placed before it (the fixed robots and obstacles, then the points
+        kept), at most ``max_tries`` tries.  The environments' restarts use it directly
         (:meth:`mesc.envs.batched.GameBatch.reset_lanes`).
         """
+        from .placing import PLACED, draw
+
         spec = self.random
+        n = len(seeds)
         if spec is None:
-            return [], []
-        rng = np.random.default_rng(int(seed))
+            return np.zeros((n, 0, 2)), np.zeros((n, 0, 2))
         body = self.robot.body_radius
-        sep = spec.min_separation
-        placed: list[tuple[tuple[float, float], float]] = []
-        for i, p in enumerate(self.pursuers):
-            if i not in spec.pursuers:
-                placed.append((p.position, body))
-        placed += [(e.position, body) for e in self.evaders]
-        placed += [(o.position, o.radius) for o in self.obstacles]
-
-        # Generator.uniform(lo, hi) is lo + (hi - lo) * random() in NumPy's C code, one
-        # double of the stream each: the doubles are drawn in blocks (the same stream, the
-        # same numbers where NumPy's build does not fuse that multiply-add, as on x86-64;
-        # a fraction of the cost of a call per coordinate)
-        stream: list[float] = []
-        dist = math.dist
-
-        def draw(box, radius: float, what: str) -> tuple[float, float]:
-            (x0, x1), (y0, y1) = box
-            wx, wy = x1 - x0, y1 - y0
-            for _ in range(spec.max_tries):
-                if len(stream) < 2:
-                    stream[:0] = rng.random(64)[::-1].tolist()
-                pt = (x0 + wx * stream.pop(), y0 + wy * stream.pop())
-                for q, r in placed:
-                    if dist(pt, q) < radius + r + sep:
-                        break
-                else:
-                    placed.append((pt, radius))
-                    return pt
+        fixed = [p.position for i, p in enumerate(self.pursuers) if i not in spec.pursuers]
+        fixed += [e.position for e in self.evaders]
+        fixed_r = [body] * len(fixed) + [o.radius for o in self.obstacles]
+        fixed += [o.position for o in self.obstacles]
+        n_p = len(spec.pursuers)
+        boxes = [sum(spec.pursuer_box or (), ())] * n_p
+        boxes += [sum(spec.obstacle_box or (), ())] * spec.obstacles
+        radii = [body] * n_p + [spec.obstacle_radius] * spec.obstacles
+        pts, status = draw(seeds, fixed, fixed_r, boxes, radii, spec.min_separation, spec.max_tries)
+        failed = np.flatnonzero(status != PLACED)
+        if failed.size:
+            i = int(status[failed[0]])
+            what, box = (
+                (f"pursuers[{spec.pursuers[i]}]", spec.pursuer_box)
+                if i < n_p
+                else (f"random obstacle {i - n_p}", spec.obstacle_box)
+            )
             raise ScenarioError(
-                f"could not place {what} in {list(map(list, box))} with min_separation "
+                f"could not place {what} in {list(map(list, box or ()))} with min_separation "
                 f"{spec.min_separation:g} m after {spec.max_tries} tries; enlarge the box or "
                 "lower `random.min_separation`"
             )
-
-        drawn_p = [draw(spec.pursuer_box, body, f"pursuers[{i}]") for i in spec.pursuers]
-        drawn_o = [
-            draw(spec.obstacle_box, spec.obstacle_radius, f"random obstacle {k}")
-            for k in range(spec.obstacles)
-        ]
-        return drawn_p, drawn_o
+        return pts[:, :n_p], pts[:, n_p:]
 
     def realize(self, seed: int | None = None) -> Scenario:
         """The concrete game: draw what :attr:`random` asks for, from ``seed``.

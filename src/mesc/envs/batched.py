@@ -261,7 +261,7 @@ class GameBatch:
         Where the template draws only positions (no random walk: every game of it packs
         alike but for the drawn pursuers' and obstacles' positions and the seed that keys
         the imperfections' noise), the games are one packed game with those entries
-        replaced (:meth:`mesc.world.Scenario.placements`): a restart then costs the draws,
+        replaced (:meth:`mesc.world.Scenario.placements_of`): a restart then costs the draws,
         not a scenario's objects (a test checks the two ways agree)."""
         proto = self._proto()
         if proto is None:
@@ -269,13 +269,10 @@ class GameBatch:
         G1, rows_p, rows_o = proto
         n = seeds.shape[0]
         G = type(G1)(*(np.repeat(a, n, axis=0) for a in G1))
-        tpl = self.template
-        for b in range(n):
-            pts_p, pts_o = tpl.placements(int(seeds[b]))
-            if pts_p:  # the native state's first columns are the pose's (robot.to_native)
-                G.state[b, rows_p, :2] = pts_p
-            if pts_o:
-                G.obs_pos[b, rows_o] = pts_o
+        pts_p, pts_o = self.template.placements_of(seeds)
+        # the native state's first columns are the pose's (robot.to_native)
+        G.state[:, rows_p, :2] = pts_p
+        G.obs_pos[:, rows_o] = pts_o
         G.params[:, ROW.noise_seed] = seeds.astype(float)
         return G
 
@@ -322,8 +319,17 @@ class GameBatch:
         k = st.k
         t0 = k * self.dt
         G, sub = _fit(st.G, sub)
+        # the lanes as a slice where they are a run (all of them at a synchronised
+        # truncation): a slice assigns several times faster than an index array
+        at = lanes
+        if (
+            lanes.size > 1
+            and lanes[-1] - lanes[0] == lanes.size - 1
+            and (np.diff(lanes) == 1).all()
+        ):
+            at = slice(int(lanes[0]), int(lanes[-1]) + 1)
         for name, arr in zip(G._fields, G, strict=True):
-            arr[lanes] = getattr(sub, name)
+            arr[at] = getattr(sub, name)
         if t0 > 0.0:  # schedules on the game's clock: shift them to its start
             G.sched_t[lanes] += t0
         st.G = G
@@ -342,10 +348,10 @@ class GameBatch:
             )
         for name, new in zip(S1._fields, S1, strict=True):
             if name not in _BLOCK_STATE:
-                getattr(S, name)[..., lanes] = new
+                getattr(S, name)[..., at] = new
         for name, new in zip(W1._fields, W1, strict=True):
             if name not in _BLOCK_WORK:
-                getattr(W, name)[..., lanes] = new
+                getattr(W, name)[..., at] = new
         W.k0[lanes] = k  # the games' own clock: their random draws are those of a game alone
         W.moving[0] |= W1.moving[0]
         W.imp[:] |= W1.imp  # the imperfections some lane has: the block's or the new ones

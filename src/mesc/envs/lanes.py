@@ -84,9 +84,9 @@ class Lanes:
         self.started = False
 
     def _game_seed(self, lane: int, seed: int | None) -> int:
-        from gymnasium.utils import seeding
-
         if seed is not None or self.rngs[lane] is None:
+            from gymnasium.utils import seeding  # (not at every restart: it costs a lookup)
+
             self.rngs[lane], _ = seeding.np_random(seed)
             if seed is not None:
                 return seed

@@ -33,6 +33,7 @@ pursuers").
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -66,11 +67,9 @@ def observe(gb, robots=None, *, true_state: bool = False) -> tuple[np.ndarray, n
     st = gb._st
     S, W = st.S, st.W
     B, n_p, n_e, n_o = gb.num_envs, gb.n_p, gb.n_e, gb.n_o
-    rows = np.arange(gb.n_r) if robots is None else np.asarray(robots, dtype=np.int64)
-    rp, re = rows[rows < n_p], rows[rows >= n_p]
+    rp, re = _rows(n_p, gb.n_r, None if robots is None else tuple(int(r) for r in robots))
     out_p = np.empty((B, rp.size, pursuer_size(n_p, n_e, n_o)), dtype=np.float32)
     out_e = np.empty((B, re.size, evader_size(n_p, n_o)), dtype=np.float32)
-    left = np.clip(1.0 - gb.steps / gb.max_cycles, 0.0, 1.0)
     if rp.size and not true_state:
         px, py, pox, poy, pvx, pvy = gb.sensed()
     else:
@@ -79,9 +78,20 @@ def observe(gb, robots=None, *, true_state: bool = False) -> tuple[np.ndarray, n
     _observe(
         S.x, S.y, S.th, S.q3, S.q4, S.q5, st.full, W.P[ROW.axle_offset], S.grp, S.ox, S.oy,
         W.orad, W.P[ROW.d_range2], W.P[ROW.r_obs2], gb.evader_sight2, gb.length_scale, gb.vmax,
-        gb.wmax, left, rp, re, out_p, out_e, px, py, pox, poy, pvx, pvy,
+        gb.wmax, gb.steps, gb.max_cycles, rp, re, out_p, out_e, px, py, pox, poy, pvx, pvy,
     )  # fmt: skip
     return out_p, out_e
+
+
+@functools.lru_cache(maxsize=64)
+def _rows(n_p: int, n_r: int, robots: tuple[int, ...] | None) -> tuple[np.ndarray, np.ndarray]:
+    """The observing pursuers' and evaders' engine rows of ``robots`` (None: all), read-only
+    (the same few are asked for at every step)."""
+    rows = np.arange(n_r) if robots is None else np.asarray(robots, dtype=np.int64).reshape(-1)
+    rp, re = rows[rows < n_p], rows[rows >= n_p]
+    rp.setflags(write=False)
+    re.setflags(write=False)
+    return rp, re
 
 
 @kernel
@@ -91,7 +101,8 @@ def _unit(v):
 
 @jit
 def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs2, sight2, L,
-             vmax, wmax, left, rp, re, out_p, out_e, px, py, pox, poy, pvx, pvy):  # fmt: skip
+             vmax, wmax, steps, max_cycles, rp, re, out_p, out_e, px, py, pox, poy, pvx,
+             pvy):  # fmt: skip
     """The observation table of the module docstring, game by game, of the pursuers ``rp``
     into ``out_p`` and the evaders ``re`` into ``out_e``.  The pursuers see the robot
     positions ``px, py`` (R, B), the obstacle centres ``pox, poy`` (K, B) (m) and, unless
@@ -190,4 +201,4 @@ def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs
                     for q in range(OBSTACLE):
                         out[j + q] = 0.0
                 j += OBSTACLE
-            out[j] = left[b]
+            out[j] = min(max(1.0 - steps[b] / max_cycles, 0.0), 1.0)  # the time left
