@@ -89,12 +89,11 @@ def _expected(gb, x, y, ox, oy, vx=None, vy=None):
     rp = np.arange(gb.n_p)
     out_p = np.empty((B, gb.n_p, layout.pursuer_size(gb.n_p, gb.n_e, gb.n_o)), np.float32)
     out_e = np.empty((B, 0, layout.evader_size(gb.n_p, gb.n_o)), np.float32)
-    left = np.clip(1.0 - gb.steps / gb.max_cycles, 0.0, 1.0)
     none = np.empty((0, B))
     layout._observe(
         S.x, S.y, S.th, S.q3, S.q4, S.q5, st.full, W.P[ROW.axle_offset], S.grp, S.ox, S.oy,
         W.orad, W.P[ROW.d_range2], W.P[ROW.r_obs2], gb.evader_sight2, gb.length_scale, gb.vmax,
-        gb.wmax, left, rp, np.arange(0), out_p, out_e, x, y, ox, oy,
+        gb.wmax, gb.steps, gb.max_cycles, rp, np.arange(0), out_p, out_e, x, y, ox, oy,
         none if vx is None else vx, none if vy is None else vy,
     )  # fmt: skip
     return out_p
