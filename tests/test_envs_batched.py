@@ -285,7 +285,9 @@ def test_env_bench_measures_every_size_and_the_single_env():
         (1, 10),
         (8, 10),
     ]
-    assert all(row["env_steps_per_s"] > 0 and 0 < row["driver_share"] for row in r["rows"])
+    for row in r["rows"]:  # in place: a part of the step's time
+        assert row["env_steps_per_s"] > 0 and 0 < row["driver_share"] < 1
+        assert row["driver_share_alone"] > 0
     assert r["single_env_steps_per_s"] > 0 and r["vmas_env_steps_per_s"] == {}
     table = format_env_bench(r)
     assert "make_vec('mesc/Pursuit-v0') | 8 | 10 |" in table and "parallel_env" in table
@@ -403,3 +405,46 @@ def test_rewards_are_the_formation_terms_and_the_one_off_events():
             break
     assert seen_one <= {0.0, 1.0, -1.0}
     assert {1.0, -1.0} & seen_one, "no one-off event in these games: the test tests less"
+
+
+def test_actions_scale_as_numpys_clip_and_bad_commands_write_nothing():
+    """The compiled action scaling is ``clip(a, -1, 1) * v_max`` bit for bit (the sign of
+    a zero kept, float32 and float64 actions alike); a non-finite command is refused before
+    any row of the driver's commands is written."""
+    env = me.PursuitVectorEnv(5, role="evader", frame_skip=1)
+    env.reset(seed=0)
+    a = np.array([[-3.0, -1.0], [-0.0, 0.0], [0.25, 1.0], [7.5, -0.5], [1e-30, -1e30]])
+    for dtype in (np.float32, np.float64):
+        u = env.commands(a.astype(dtype))
+        want = (np.clip(a.astype(dtype).astype(np.float64), -1.0, 1.0) * env.game.vmax)[:, None]
+        assert u.shape == (5, 1, 2) and np.array_equal(_bits(u), _bits(want))
+    gb = env.game
+    gb.step(env.commands(a))
+    before = gb._full.copy()
+    bad = np.zeros((5, 1, 2))
+    bad[3, 0, 1] = np.inf
+    with pytest.raises(mesc.ParameterError, match="finite"):
+        gb.step(bad)
+    assert np.array_equal(_bits(gb._full), _bits(before))
+
+
+def test_flags_are_the_block_state_after_every_step():
+    """``encircled``, ``captured``, ``collided``, ``diverged`` (one compiled pass) against
+    the block's state read with NumPy, at every step of games that end in each way."""
+    tpl = default_scenario()
+    close = dataclasses.replace(tpl.random, pursuer_box=((20.0, 40.0), (20.0, 40.0)))
+    gb = GameBatch(tpl.replace(random=close), 8, learners=[], frame_skip=20, max_cycles=500)
+    gb.reset(list(range(8)))
+    seen = np.zeros(2, dtype=bool)
+    for _ in range(500):
+        gb.step(np.zeros((8, 0, 2)))
+        S = gb._st.S
+        t = gb._st.k * gb.dt
+        assert np.array_equal(gb.encircled, (S.last_out < t) & S.active)
+        assert np.array_equal(gb.captured, np.isfinite(S.contact_t[1]))
+        assert np.array_equal(
+            gb.collided, np.isfinite(S.contact_t[0]) | np.isfinite(S.contact_t[2])
+        )
+        assert np.array_equal(gb.diverged, ~S.active)
+        seen |= [gb.encircled.any(), gb.captured.any()]
+    assert seen[0] and seen[1], "no game encircled or captured: the test tests less"

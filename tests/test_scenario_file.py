@@ -76,8 +76,9 @@ def test_random_draws_are_deterministic_and_keep_apart():
         assert -20 <= p.position[0] <= 20 and -5 <= p.position[1] <= 15
 
 
-def _rejection_oracle(sc, seed):
-    """Plain rejection sampling with ``Generator.uniform`` per coordinate, in Python."""
+def _rejection_oracle(sc, seed, rejected=None):
+    """Plain rejection sampling with ``Generator.uniform`` per coordinate, in Python (the
+    rejected draws counted into the list ``rejected``, where given)."""
     spec = sc.random
     body = sc.robot.body_radius
     rng = np.random.default_rng(seed)
@@ -98,6 +99,8 @@ def _rejection_oracle(sc, seed):
                     for q, r in placed
                 ):
                     break
+                if rejected is not None:
+                    rejected.append(1)
             placed.append((pt, radius))
             want.append(pt)
     return want
@@ -113,10 +116,11 @@ def test_random_draws_are_rejection_sampling_with_rng_uniform():
         assert got == _rejection_oracle(sc, seed)  # the same numbers, not close ones
 
 
-def test_placements_of_many_seeds_equal_the_oracle_also_with_many_rejections(monkeypatch):
-    """:meth:`Scenario.placements_of` (one compiled pass) gives each seed's own draw,
-    where rejections are rare (PEG_random) and where they are frequent enough that the
-    first stream of a game runs short and is drawn again longer (a crowded box)."""
+def test_placements_of_many_seeds_equal_the_oracle_also_with_many_rejections():
+    """:meth:`Scenario.placements_of` (one compiled pass, each game drawing from its own
+    generator as it goes) gives each seed's own draw, where rejections are rare
+    (PEG_random) and where they are many (a crowded box), also for seeds beyond int64
+    (seeded by NumPy)."""
     from mesc.world import RandomSpec
 
     peg = shipped("PEG_random")
@@ -127,28 +131,20 @@ def test_placements_of_many_seeds_equal_the_oracle_also_with_many_rejections(mon
             min_separation=0.5,
         )
     )  # fmt: skip
-    from mesc import placing
-
-    widths = []
-    place = placing.place
-
-    def spy(streams, *args):
-        widths.append(streams.shape[1])
-        return place(streams, *args)
-
-    monkeypatch.setattr(placing, "place", spy)
-    for sc, seeds in ((peg, range(200)), (crowded, range(60))):
-        widths.clear()
-        pts_p, pts_o = sc.placements_of(list(seeds))
-        assert len(widths) == (1 if sc is peg else 2)  # the crowded games were redrawn
+    big = [2**63, 2**63 + 7, 2**64 + 9, 2**100]
+    for sc, seeds in ((peg, list(range(200)) + big), (crowded, list(range(60)) + big)):
+        rejected: list[int] = []
+        pts_p, pts_o = sc.placements_of(seeds)
         for j, seed in enumerate(seeds):
-            want = _rejection_oracle(sc, seed)
+            want = _rejection_oracle(sc, seed, rejected)
             got = [tuple(p) for p in pts_p[j].tolist()] + [tuple(p) for p in pts_o[j].tolist()]
             assert got == want, seed
             assert sc.placements(seed) == (
                 want[: len(sc.random.pursuers)],
                 want[len(sc.random.pursuers) :],
             )
+        if sc is crowded:  # many rejections: streams far longer than the points' doubles
+            assert len(rejected) > 20 * len(seeds), len(rejected)
 
 
 def test_same_file_and_seed_give_bit_identical_trajectories():

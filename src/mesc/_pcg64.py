@@ -1,4 +1,4 @@
-"""NumPy's default generator, seeded and drawn in compiled code: the first doubles of
+"""NumPy's default generator, seeded and drawn in compiled code: the doubles of
 ``numpy.random.default_rng(seed)`` for many seeds at once.
 
 ``default_rng(seed)`` is ``Generator(PCG64(SeedSequence(seed)))``; building one costs
@@ -6,8 +6,10 @@ several microseconds of Python, which dominated restarting a thousand environmen
 module transcribes NumPy's two algorithms (``numpy/random/bit_generator.pyx``:
 ``SeedSequence`` with its ``hashmix``/``mix`` and ``generate_state``; ``_pcg64.pyx`` and
 ``pcg64.h``: PCG64's XSL-RR output on the 128-bit LCG, seeded by ``pcg64_set_seed``) and
-``Generator.random``'s ``(next64 >> 11) * 2**-53``.  The tests compare it with NumPy bit for
-bit; seeds at or above 2**63 are left to NumPy (:func:`default_doubles`).
+``Generator.random``'s ``(next64 >> 11) * 2**-53``.  A generator is its four 64-bit state
+words ``(state high, state low, increment high, increment low)``: :func:`seed_states` seeds
+them (NumPy's own seeding for seeds at or above 2**63), :func:`next_double` draws from them
+in a kernel.  The tests compare it with NumPy bit for bit.
 """
 
 from __future__ import annotations
@@ -65,63 +67,99 @@ def _lcg_step(sh, sl, ih, il):
     return _add128(hi, sl * ml, ih, il)
 
 
-@jit
-def pcg64_doubles(seeds, out):
-    """``out[b] = numpy.random.default_rng(seeds[b]).random(out.shape[1])`` for every ``b``.
-
-    ``seeds`` (n,) int64, each in [0, 2**63); ``out`` (n, M) float64, written."""
+@kernel
+def _seed(seed):
+    """PCG64's state words after ``SeedSequence(seed)`` seeding, ``seed`` (uint64) below 2**63."""
     pool = np.zeros(4, dtype=np.uint64)
     words = np.zeros(8, dtype=np.uint64)
+    # the seed's 32-bit words, least significant first (one word for a seed below 2**32)
+    e0, e1 = seed & _M32, seed >> np.uint64(32)
+    n_words = 2 if e1 != 0 else 1
+    hc = np.uint64(0x43B0D7E5)
+    for i in range(4):  # SeedSequence.mix_entropy, pool size 4
+        v = e0 if i == 0 else (e1 if i < n_words else np.uint64(0))
+        pool[i], hc = _hashmix(v, hc)
+    for i_src in range(4):
+        for i_dst in range(4):
+            if i_src != i_dst:
+                h, hc = _hashmix(pool[i_src], hc)
+                pool[i_dst] = _mix(pool[i_dst], h)
+    hb = np.uint64(0x8B51F9DD)
+    for i in range(8):  # generate_state(4, uint64): eight 32-bit words
+        v = pool[i % 4] ^ hb
+        hb = _mul32(hb, np.uint64(0x58F38DED))
+        v = _mul32(v, hb)
+        words[i] = v ^ (v >> np.uint64(16))
+    w0 = words[0] | (words[1] << np.uint64(32))
+    w1 = words[2] | (words[3] << np.uint64(32))
+    w2 = words[4] | (words[5] << np.uint64(32))
+    w3 = words[6] | (words[7] << np.uint64(32))
+    # pcg64_set_seed(state = (w0, w1), inc = (w2, w3)): inc <<= 1 | 1, step, add, step
+    ih = (w2 << np.uint64(1)) | (w3 >> np.uint64(63))
+    il = (w3 << np.uint64(1)) | np.uint64(1)
+    sh, sl = _lcg_step(np.uint64(0), np.uint64(0), ih, il)
+    sh, sl = _add128(sh, sl, w0, w1)
+    sh, sl = _lcg_step(sh, sl, ih, il)
+    return sh, sl, ih, il
+
+
+@kernel
+def next_double(sh, sl, ih, il):
+    """The next double in [0, 1) of the generator ``(sh, sl, ih, il)`` (``Generator.random``):
+    ``(state high, state low, double)``, the increment unchanged."""
+    sh, sl = _lcg_step(sh, sl, ih, il)
+    x = sh ^ sl
+    rot = sh >> np.uint64(58)
+    r = (x >> rot) | (x << ((np.uint64(64) - rot) & np.uint64(63)))
+    return sh, sl, np.float64(r >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@jit
+def _seed_all(seeds, out):
+    for b in range(seeds.shape[0]):
+        sh, sl, ih, il = _seed(np.uint64(seeds[b]))
+        out[b, 0] = sh
+        out[b, 1] = sl
+        out[b, 2] = ih
+        out[b, 3] = il
+
+
+def seed_states(seeds) -> np.ndarray:
+    """The state words ``(n, 4)`` uint64 of ``numpy.random.default_rng(seed)`` for each seed
+    of ``seeds`` (non-negative integers): seeded in compiled code below 2**63, by NumPy's
+    ``PCG64(seed)`` above."""
+    arr = np.asarray(seeds).reshape(-1)
+    out = np.empty((arr.shape[0], 4), dtype=np.uint64)
+    if arr.dtype.kind == "i" and (arr >= 0).all():  # the usual case, without a Python loop
+        _seed_all(arr.astype(np.int64), out)
+        return out
+    seeds = np.asarray(seeds, dtype=object).reshape(-1)
+    n = seeds.shape[0]
+    small = np.fromiter((0 <= s < 2**63 for s in seeds), dtype=bool, count=n)
+    if small.any():
+        part = np.empty((int(small.sum()), 4), dtype=np.uint64)
+        _seed_all(seeds[small].astype(np.int64), part)
+        out[small] = part
+    mask = 2**64 - 1
+    for i in np.flatnonzero(~small):
+        st = np.random.PCG64(int(seeds[i])).state["state"]
+        s, inc = int(st["state"]), int(st["inc"])
+        out[i] = (s >> 64, s & mask, inc >> 64, inc & mask)
+    return out
+
+
+@jit
+def _doubles(states, out):
     for b in range(out.shape[0]):
-        s = np.uint64(seeds[b])
-        # the seed's 32-bit words, least significant first (one word for a seed below 2**32)
-        e0, e1 = s & _M32, s >> np.uint64(32)
-        n_words = 2 if e1 != 0 else 1
-        hc = np.uint64(0x43B0D7E5)
-        for i in range(4):  # SeedSequence.mix_entropy, pool size 4
-            v = e0 if i == 0 else (e1 if i < n_words else np.uint64(0))
-            pool[i], hc = _hashmix(v, hc)
-        for i_src in range(4):
-            for i_dst in range(4):
-                if i_src != i_dst:
-                    h, hc = _hashmix(pool[i_src], hc)
-                    pool[i_dst] = _mix(pool[i_dst], h)
-        hb = np.uint64(0x8B51F9DD)
-        for i in range(8):  # generate_state(4, uint64): eight 32-bit words
-            v = pool[i % 4] ^ hb
-            hb = _mul32(hb, np.uint64(0x58F38DED))
-            v = _mul32(v, hb)
-            words[i] = v ^ (v >> np.uint64(16))
-        w0 = words[0] | (words[1] << np.uint64(32))
-        w1 = words[2] | (words[3] << np.uint64(32))
-        w2 = words[4] | (words[5] << np.uint64(32))
-        w3 = words[6] | (words[7] << np.uint64(32))
-        # pcg64_set_seed(state = (w0, w1), inc = (w2, w3)): inc <<= 1 | 1, step, add, step
-        ih = (w2 << np.uint64(1)) | (w3 >> np.uint64(63))
-        il = (w3 << np.uint64(1)) | np.uint64(1)
-        sh, sl = _lcg_step(np.uint64(0), np.uint64(0), ih, il)
-        sh, sl = _add128(sh, sl, w0, w1)
-        sh, sl = _lcg_step(sh, sl, ih, il)
+        sh, sl, ih, il = states[b, 0], states[b, 1], states[b, 2], states[b, 3]
         for k in range(out.shape[1]):
-            sh, sl = _lcg_step(sh, sl, ih, il)
-            x = sh ^ sl
-            rot = sh >> np.uint64(58)
-            r = (x >> rot) | (x << ((np.uint64(64) - rot) & np.uint64(63)))
-            out[b, k] = np.float64(r >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+            sh, sl, out[b, k] = next_double(sh, sl, ih, il)
 
 
 def default_doubles(seeds, width: int) -> np.ndarray:
     """The first ``width`` doubles of ``numpy.random.default_rng(seed)`` for each seed of
-    ``seeds``, ``(n, width)``: compiled (:func:`pcg64_doubles`) for seeds below 2**63,
-    NumPy for larger ones."""
-    seeds = [int(s) for s in seeds]
-    out = np.empty((len(seeds), int(width)))
-    small = [i for i, s in enumerate(seeds) if 0 <= s < 2**63]
-    if small:
-        part = np.empty((len(small), int(width)))
-        pcg64_doubles(np.array([seeds[i] for i in small], dtype=np.int64), part)
-        out[small] = part
-    for i, s in enumerate(seeds):
-        if not 0 <= s < 2**63:
-            out[i] = np.random.default_rng(s).random(int(width))
+    ``seeds``, ``(n, width)`` (what :func:`next_double` draws from :func:`seed_states`)."""
+    states = seed_states(seeds)
+    out = np.empty((states.shape[0], int(width)))
+    _doubles(states, out)
     return out

@@ -299,10 +299,14 @@ def env_rate(
     of a step spent in the compiled driver.
 
     Steps for about ``seconds`` after a warm-up; an env-step is one step of one game
-    (``frame_skip`` samples of 5 ms).  The driver's share is the time of
-    :meth:`mesc.driver.Stepper.advance` over the same number of steps, with the same
-    commands, divided by the time of the environment steps."""
+    (``frame_skip`` samples of 5 ms).  ``driver_share`` is the time spent inside
+    :meth:`mesc.driver.Stepper.advance` during those steps divided by their time (the
+    driver timed in place, with the caches as the rest of the step leaves them);
+    ``driver_share_alone`` is the time of as many calls of ``advance`` in a loop of their
+    own, with the same commands (the driver's caches warm), over the same step time."""
     import numpy as np
+
+    from .envs.batched import _put_commands
 
     env = _vector_env(num_envs, frame_skip, controller)
     env.reset(seed=0)
@@ -310,19 +314,36 @@ def env_rate(
     acts = rng.uniform(-1.0, 1.0, size=(64, num_envs, 2)).astype(np.float32)
     for i in range(3):
         env.step(acts[i])
-    n, t_env = 0, 0.0
-    while t_env < seconds:
-        t0 = time.perf_counter()
-        for i in range(10):
-            env.step(acts[(n + i) % 64])
-        t_env += time.perf_counter() - t0
-        n += 10
     game = env.unwrapped.game
     st = game.stepper
-    full = np.zeros((game.n_r, 2, num_envs))
+    advance = st.advance
+    inside = [0.0]
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        live = advance(*args, **kwargs)
+        inside[0] += time.perf_counter() - t0
+        return live
+
+    st.advance = timed  # an instance attribute: this env's stepper only
+    n, t_env = 0, 0.0
+    try:
+        while t_env < seconds:
+            t0 = time.perf_counter()
+            for i in range(10):
+                env.step(acts[(n + i) % 64])
+            t_env += time.perf_counter() - t0
+            n += 10
+    finally:
+        del st.advance
+    fulls = []
+    for a in acts:  # the same commands as the steps gave (the learners' rows)
+        full = np.zeros((game.n_r, 2, num_envs))
+        _put_commands(env.unwrapped.commands(a), game.learners, full)
+        fulls.append(full)
     t0 = time.perf_counter()
-    for _ in range(n):
-        st.advance(full, frame_skip, given=game.given)
+    for i in range(n):
+        st.advance(fulls[i % 64], frame_skip, given=game.given)
     t_drv = time.perf_counter() - t0
     env.close()
     return {
@@ -330,7 +351,8 @@ def env_rate(
         "frame_skip": frame_skip,
         "steps": n,
         "env_steps_per_s": num_envs * n / t_env,
-        "driver_share": t_drv / t_env,
+        "driver_share": inside[0] / t_env,
+        "driver_share_alone": t_drv / t_env,
     }
 
 
@@ -416,7 +438,8 @@ def format_env_bench(r: dict) -> str:
     lines = [
         f"game: {r['game']}, controller kind {r['controller']!r}",
         f"threads: {r['threads']} (cpus: {r['cpus']}); an env-step is one step of one game",
-        "| environment | B | frame_skip | env-steps/s | compiled driver share of a step | vs VMAS simple_tag |",
+        "| environment | B | frame_skip | env-steps/s | compiled driver share of a step "
+        "(in place / alone) | vs VMAS simple_tag |",
         "|---|---|---|---|---|---|",
     ]
     vmas = r.get("vmas_env_steps_per_s") or {}
@@ -424,7 +447,8 @@ def format_env_bench(r: dict) -> str:
         v = vmas.get(row["num_envs"]) if row["frame_skip"] == 1 else None
         lines.append(
             f"| make_vec('mesc/Pursuit-v0') | {row['num_envs']} | {row['frame_skip']} | "
-            f"{row['env_steps_per_s']:,.0f} | {100 * row['driver_share']:.0f} % | "
+            f"{row['env_steps_per_s']:,.0f} | {100 * row['driver_share']:.0f} % / "
+            f"{100 * row['driver_share_alone']:.0f} % | "
             + (f"{row['env_steps_per_s'] / v:.1f}x ({v:,.0f}/s) |" if v else "– |")
         )
     lines.append(

@@ -2,10 +2,11 @@
 :meth:`mesc.world.Scenario.placements`, compiled, for one game or many at once.
 
 A game's points are drawn one at a time, each uniform in its box (x, then y, each
-``lo + (hi - lo) * u`` with ``u`` the next double of the game's stream, as NumPy's
+``lo + (hi - lo) * u`` with ``u`` the next double of the game's generator, as NumPy's
 ``Generator.uniform``), and kept when it is clear of everything placed before it: the fixed
-objects, then the points kept.  The streams are the games' ``numpy.random.default_rng(seed)``
-doubles (:func:`mesc._pcg64.default_doubles`); :func:`place` consumes them.
+objects, then the points kept.  The generators are the games' ``numpy.random.default_rng(seed)``
+(:func:`mesc._pcg64.seed_states`), drawn from as the points need them
+(:func:`mesc._pcg64.next_double`).
 """
 
 from __future__ import annotations
@@ -15,20 +16,20 @@ import math
 import numpy as np
 
 from ._jit import jit
-from ._pcg64 import default_doubles
+from ._pcg64 import next_double, seed_states
 
-#: Exit codes of :func:`place` per game (else the index of the point that failed).
-PLACED, OUT_OF_DRAWS = -1, -2
+#: Status of a game placed by :func:`place` (else the index of the point that failed).
+PLACED = -1
 
 
 @jit
-def place(streams, fixed, fixed_r, boxes, radii, sep, max_tries, out, status):
+def place(states, fixed, fixed_r, boxes, radii, sep, max_tries, out, status):
     """Draw the points of every game.
 
     Parameters
     ----------
-    streams : (n, M) float
-        Each game's uniform doubles in [0, 1), in the order drawn.
+    states : (n, 4) uint64
+        Each game's generator (:func:`mesc._pcg64.seed_states`), not changed.
     fixed : (F, 2), fixed_r : (F,) float
         The objects placed already (m): centres and radii.
     boxes : (N, 4) float
@@ -42,12 +43,10 @@ def place(streams, fixed, fixed_r, boxes, radii, sep, max_tries, out, status):
     out : (n, N, 2) float
         The points (m), written.
     status : (n,) int
-        Written: :data:`PLACED`, :data:`OUT_OF_DRAWS` (the stream was too short: draw a
-        longer one) or the index of the point that could not be placed.
+        Written: :data:`PLACED` or the index of the point that could not be placed.
     """
-    n, m = streams.shape
-    for b in range(n):
-        used = 0
+    for b in range(states.shape[0]):
+        sh, sl, ih, il = states[b, 0], states[b, 1], states[b, 2], states[b, 3]
         status[b] = PLACED
         for i in range(boxes.shape[0]):
             x0 = boxes[i, 0]
@@ -56,12 +55,10 @@ def place(streams, fixed, fixed_r, boxes, radii, sep, max_tries, out, status):
             wy = boxes[i, 3] - y0
             kept = False
             for _ in range(max_tries):
-                if used + 2 > m:
-                    status[b] = OUT_OF_DRAWS
-                    break
-                px = x0 + wx * streams[b, used]
-                py = y0 + wy * streams[b, used + 1]
-                used += 2
+                sh, sl, u = next_double(sh, sl, ih, il)
+                px = x0 + wx * u
+                sh, sl, u = next_double(sh, sl, ih, il)
+                py = y0 + wy * u
                 clear = True
                 for q in range(fixed_r.shape[0]):
                     if math.hypot(px - fixed[q, 0], py - fixed[q, 1]) < radii[i] + fixed_r[q] + sep:
@@ -77,36 +74,21 @@ def place(streams, fixed, fixed_r, boxes, radii, sep, max_tries, out, status):
                     kept = True
                     break
             if not kept:
-                if status[b] == PLACED:
-                    status[b] = i
+                status[b] = i
                 break
 
 
 def draw(seeds, fixed, fixed_r, boxes, radii, sep: float, max_tries: int):
     """The points of the games of ``seeds`` (n,): ``(points (n, N, 2), status (n,))``, as
-    :func:`place` (never :data:`OUT_OF_DRAWS`: a game whose stream ran short is drawn
-    again with a longer one, the same doubles first)."""
-    seeds = [int(s) for s in seeds]
-    n, n_pts = len(seeds), len(radii)
-    fixed = np.asarray(fixed, dtype=float).reshape(-1, 2)
-    fixed_r = np.asarray(fixed_r, dtype=float).reshape(-1)
-    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
-    radii = np.asarray(radii, dtype=float).reshape(-1)
+    :func:`place`."""
+    states = seed_states(seeds)
+    n, n_pts = states.shape[0], len(radii)
     out = np.zeros((n, n_pts, 2))
     status = np.full(n, PLACED, dtype=np.int64)
-    if n_pts == 0:
-        return out, status
-    # rejections are rare where the boxes have room: twice the points' doubles plus some
-    # cover nearly every game; the few others are redrawn longer
-    width = 2 * n_pts + 16
-    todo = np.arange(n)
-    while todo.size:
-        streams = default_doubles([seeds[b] for b in todo], width)
-        o = np.zeros((todo.size, n_pts, 2))
-        s = np.empty(todo.size, dtype=np.int64)
-        place(streams, fixed, fixed_r, boxes, radii, float(sep), int(max_tries), o, s)
-        out[todo], status[todo] = o, s
-        todo = todo[s == OUT_OF_DRAWS]
-        # enough for every try of every point: the answer is final at this width
-        width = min(4 * width, 2 * n_pts * int(max_tries))
+    if n_pts:
+        place(
+            states, np.asarray(fixed, dtype=float).reshape(-1, 2),
+            np.asarray(fixed_r, dtype=float).reshape(-1), np.asarray(boxes, dtype=float).reshape(-1, 4),
+            np.asarray(radii, dtype=float).reshape(-1), float(sep), int(max_tries), out, status,
+        )  # fmt: skip
     return out, status

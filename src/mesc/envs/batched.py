@@ -306,6 +306,10 @@ class GameBatch:
         self._flags_seen = np.zeros((self.num_envs, 3), dtype=bool)  # encircle/capture, contact
         self.baseline_k = -1
         self._full = np.zeros((self.n_r, 2, self.num_envs))  # the learners' rows are written
+        B = self.num_envs
+        #: Each game's flags after the last step, (B,) bool (updated in place).
+        self.encircled, self.captured = np.zeros(B, dtype=bool), np.zeros(B, dtype=bool)
+        self.collided, self.diverged = np.zeros(B, dtype=bool), np.zeros(B, dtype=bool)
         self._update_flags()
 
     def reset_lanes(self, lanes, seeds) -> None:
@@ -386,27 +390,35 @@ class GameBatch:
             self.baseline_k = st.k
         return self._baseline
 
-    def step(self, commands: np.ndarray) -> None:
+    @property
+    def command_buffer(self) -> np.ndarray:
+        """The commands the learners hold over the next step, ``(R, 2, B)`` (m/s; rows of
+        :attr:`learners`), as :meth:`step` writes them; a caller may write the learners'
+        rows itself and call ``step(None)`` (one copy less per step)."""
+        self._st  # noqa: B018 - raises before reset()
+        return self._full
+
+    def step(self, commands: np.ndarray | None) -> None:
         """Advance every lane by one step, the learners holding ``commands``
-        ``(B, L, 2)`` (m/s; the speed limit applies), ``L = len(learners)``."""
+        ``(B, L, 2)`` (m/s; the speed limit applies), ``L = len(learners)``; None: the
+        learners' rows of :attr:`command_buffer` as they are."""
         st = self._st
-        u = np.asarray(commands, dtype=np.float64)
-        n_l = self.learners.size
-        if u.shape != (self.num_envs, n_l, 2):
-            raise ParameterError(
-                f"commands must have shape (B, learners, 2) = ({self.num_envs}, {n_l}, 2), got {u.shape}"
-            )
-        if not np.isfinite(u).all():
-            raise ParameterError("commands must be finite (m/s)")
         full = self._full
-        full[self.learners] = u.transpose(1, 2, 0)
+        n_l = self.learners.size
+        if commands is not None:
+            u = np.asarray(commands, dtype=np.float64)
+            if u.shape != (self.num_envs, n_l, 2):
+                raise ParameterError(
+                    f"commands must have shape (B, learners, 2) = ({self.num_envs}, {n_l}, 2), got {u.shape}"
+                )
+            if not _put_commands(u, self.learners, full):
+                raise ParameterError("commands must be finite (m/s)")
         if n_l == self.n_r:
             st.advance(full, self.frame_skip)
         else:
             st.advance(full, self.frame_skip, given=self.given)
-        self.steps += 1
         self.baseline_k = -1
-        self._update_flags()
+        self._update_flags(tick=True)
 
     # ------------------------------------------------------------------ what the games show
 
@@ -414,15 +426,16 @@ class GameBatch:
         """Each game's own time (s), ``(B,)``."""
         return (self._st.k - self.k0) * self.dt
 
-    def _update_flags(self) -> None:
-        S = self._st.S
-        t_now = self._st.k * self.dt
-        # encircled now: the last sample outside the tolerances lies before this one
-        self.encircled = (S.last_out < t_now) & S.active
-        ct = S.contact_t
-        self.captured = np.isfinite(ct[1])
-        self.collided = np.isfinite(ct[0]) | np.isfinite(ct[2])
-        self.diverged = ~S.active
+    def _update_flags(self, tick: bool = False) -> None:
+        """The games' flags now (``encircled``, ``captured``, ``collided``, ``diverged``,
+        (B,) bool, updated in place: one compiled call, not four NumPy expressions), and
+        with ``tick`` one more step counted in :attr:`steps`."""
+        st = self._st
+        S = st.S
+        _flags(
+            S.last_out, S.active, S.contact_t, st.k * self.dt, self.steps, tick,
+            self.encircled, self.captured, self.collided, self.diverged,
+        )  # fmt: skip
 
     def native_state(self) -> np.ndarray:
         """Native robot states, ``(B, R, 6)`` (see :mod:`mesc.robot`)."""
@@ -490,7 +503,8 @@ class GameBatch:
         return err
 
     def outcome(self) -> dict[str, np.ndarray]:
-        """Rewards ``(B, R)`` of this step, and terminated, truncated ``(B,)``.
+        """Rewards ``(B, R)`` of this step, and terminated, truncated ``(B,)``; how many
+        games ended (either) in :attr:`n_ended`.
 
         Call once after each :meth:`step` (the one-off rewards are paid on the step the
         event is first seen)."""
@@ -500,7 +514,7 @@ class GameBatch:
         rew = np.empty((B, self.n_r))
         term = np.empty(B, dtype=np.bool_)
         trunc = np.empty(B, dtype=np.bool_)
-        _outcome(
+        self.n_ended = _outcome(
             S.x, S.y, S.grp, W.P[ROW.delta_it], W.P[ROW.delta_ij], self.length_scale,
             S.last_out, S.active, S.contact_t, st.k * self.dt, self._flags_seen, self.steps,
             self.max_cycles, r.formation / self.max_cycles, r.encircle, r.collision,
@@ -586,7 +600,8 @@ def _start_sensors(S, W, n_p, full):
 def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen, steps,
              max_cycles, w_dense, w_win, w_col, on_win, on_col, rew, term, trunc):  # fmt: skip
     """One step's rewards ``rew`` (B, R), terminations and truncations (B,) of the block's
-    games (the events first seen now are marked in ``seen`` (B, 3)).
+    games (the events first seen now are marked in ``seen`` (B, 3)); returns how many games
+    ended (terminated or truncated).
 
     Term by term over the games (inner loops over ``B``, so that they vectorise), each
     game's arithmetic that of a game-by-game loop."""
@@ -594,6 +609,7 @@ def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen,
     n_r = x.shape[0]
     q = np.empty((n_p, nb))
     one = np.empty(nb)
+    ended = 0
     for b in range(nb):
         win = (last_out[b] < t_now and active[b]) or math.isfinite(contact_t[1, b])
         col = math.isfinite(contact_t[0, b]) or math.isfinite(contact_t[2, b])
@@ -606,6 +622,7 @@ def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen,
         one[b] = (w_win if new_win else 0.0) - (w_col if new_col else 0.0)
         term[b] = div or (on_win and win) or (on_col and col)
         trunc[b] = steps[b] >= max_cycles and not term[b]
+        ended += 1 if term[b] or trunc[b] else 0
     for i in range(n_p):
         for b in range(nb):
             t = n_p + grp[i, b]
@@ -634,6 +651,59 @@ def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen,
                 n += 1 if grp[i, b] == e else 0
             mean = -w_dense * s / n if n > 0 else 0.0
             rew[b, n_p + e] = -(mean + one[b])
+    return ended
+
+
+@jit
+def _put_commands(u, rows, full):
+    """The learners' commands ``u`` (B, L, 2) (m/s) into the rows ``rows`` (L,) of the
+    driver's commands ``full`` (R, 2, B); False, with nothing written, if one is not
+    finite."""
+    nb, n_l = u.shape[0], u.shape[1]
+    for b in range(nb):
+        for i in range(n_l):
+            if not (math.isfinite(u[b, i, 0]) and math.isfinite(u[b, i, 1])):
+                return False
+    for i in range(n_l):
+        r = rows[i]
+        for b in range(nb):
+            full[r, 0, b] = u[b, i, 0]
+            full[r, 1, b] = u[b, i, 1]
+    return True
+
+
+@jit
+def scale_actions(a, vmax, out):
+    """``out[b] = clip(a[b], -1, 1) * vmax``: the environments' actions ``a`` (B, 2) in
+    [-1, 1] (each axis times the speed of a full action) as commands (B, 2) (m/s), in one
+    compiled pass (NumPy's clip and product cost more than the arithmetic
+    at these sizes; the same numbers, the sign of a zero kept); False, with nothing
+    written, if an action is not finite."""
+    for b in range(a.shape[0]):
+        if not (math.isfinite(a[b, 0]) and math.isfinite(a[b, 1])):
+            return False
+    for b in range(a.shape[0]):
+        for q in range(2):
+            v = np.float64(a[b, q])
+            v = v if v > -1.0 else -1.0
+            v = v if v < 1.0 else 1.0
+            out[b, q] = v * vmax
+    return True
+
+
+@jit
+def _flags(last_out, active, contact_t, t_now, steps, tick, encircled, captured, collided,
+           diverged):  # fmt: skip
+    """The games' flags at ``t_now`` (s) into the (B,) bool arrays: encircled (the last
+    sample outside the tolerances lies before now, game live), an evader captured, a
+    contact of a pursuer (with a pursuer or an obstacle), blown up; with ``tick``, one
+    more step in ``steps`` (B,)."""
+    for b in range(last_out.shape[0]):
+        steps[b] += 1 if tick else 0
+        encircled[b] = last_out[b] < t_now and active[b]
+        captured[b] = math.isfinite(contact_t[1, b])
+        collided[b] = math.isfinite(contact_t[0, b]) or math.isfinite(contact_t[2, b])
+        diverged[b] = not active[b]
 
 
 @jit

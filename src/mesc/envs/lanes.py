@@ -81,6 +81,7 @@ class Lanes:
         n = batch.num_envs
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.pending = np.zeros(n, dtype=bool)
+        self.n_pending = 0  # lanes pending
         self.started = False
 
     def _game_seed(self, lane: int, seed: int | None) -> int:
@@ -102,6 +103,7 @@ class Lanes:
         announce_compile(self.batch.template.controller.kind)
         self.batch.reset(games)
         self.pending[:] = False
+        self.n_pending = 0
         self.started = True
 
     def reset_at(self, lanes, seed=None) -> None:
@@ -111,6 +113,7 @@ class Lanes:
         games = [self._game_seed(int(b), per[i]) for i, b in enumerate(lanes)]
         self.batch.reset_lanes(lanes, games)
         self.pending[lanes] = False
+        self.n_pending = int(np.count_nonzero(self.pending))
 
     def step(self, commands: np.ndarray) -> tuple[dict, np.ndarray]:
         """Advance every lane; returns the outcome (see :meth:`GameBatch.outcome`) with the
@@ -120,12 +123,17 @@ class Lanes:
         gb = self.batch
         gb.step(commands)
         out = gb.outcome()
-        restarted = self.pending.copy()
-        if restarted.any():
+        restarted, n_end = self.pending, gb.n_ended
+        if self.n_pending:
+            self.pending = np.zeros_like(restarted)  # (restarted stays this step's mask)
             self.reset_at(np.flatnonzero(restarted))
             out["rewards"][restarted] = 0.0
             out["terminated"][restarted] = False
             out["truncated"][restarted] = False
+            n_end = int(np.count_nonzero(out["terminated"] | out["truncated"]))
         if self.auto_reset:
             self.pending = out["terminated"] | out["truncated"]
+            self.n_pending = n_end
+        else:
+            self.pending = np.zeros_like(restarted)
         return out, restarted

@@ -67,7 +67,9 @@ def observe(gb, robots=None, *, true_state: bool = False) -> tuple[np.ndarray, n
     st = gb._st
     S, W = st.S, st.W
     B, n_p, n_e, n_o = gb.num_envs, gb.n_p, gb.n_e, gb.n_o
-    rp, re = _rows(n_p, gb.n_r, None if robots is None else tuple(int(r) for r in robots))
+    if robots is not None and type(robots) is not tuple:
+        robots = tuple(int(r) for r in robots)
+    rp, re = _rows(n_p, gb.n_r, robots)
     out_p = np.empty((B, rp.size, pursuer_size(n_p, n_e, n_o)), dtype=np.float32)
     out_e = np.empty((B, re.size, evader_size(n_p, n_o)), dtype=np.float32)
     if rp.size and not true_state:
@@ -187,6 +189,7 @@ def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs
                     for q in range(MATE):
                         out[j + q] = 0.0
                 j += MATE
+            out[j : j + OBSTACLE * n_o] = 0.0  # the unseen ones' (most): one fill
             for k in range(n_o):
                 dx = OX[k, b] - X[r, b]
                 dy = OY[k, b] - Y[r, b]
@@ -197,8 +200,5 @@ def _observe(x, y, th, q3, q4, q5, full, a_off, grp, ox, oy, orad, drange2, robs
                     out[j + 1] = dy * f
                     out[j + 2] = min(orad[k, b] / L, 1.0)
                     out[j + 3] = 1.0
-                else:
-                    for q in range(OBSTACLE):
-                        out[j + q] = 0.0
                 j += OBSTACLE
             out[j] = min(max(1.0 - steps[b] / max_cycles, 0.0), 1.0)  # the time left

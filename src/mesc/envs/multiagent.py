@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import layout
-from .batched import GameBatch, Rewards, load
+from .batched import GameBatch, Rewards, load, scale_actions
 from .lanes import Lanes
 
 
@@ -175,18 +175,21 @@ class BatchedParallelEnv:
             x = actions[a]
             if hasattr(x, "detach"):  # a torch tensor
                 x = x.detach().cpu().numpy()
-            x = np.asarray(x, dtype=np.float64)
-            if x.size != 2 * self.num_envs or not np.isfinite(x).all():
+            x = np.asarray(x)
+            if x.dtype != np.float32:  # float32 as it comes (the action space's); else float64
+                x = x.astype(np.float64, copy=False)
+            if x.size != 2 * self.num_envs or not scale_actions(
+                x.reshape(self.num_envs, 2), self.game.vmax, u[:, i]
+            ):
                 raise ParameterError(
                     f"action of {a} must be {self.num_envs} x 2 finite numbers in [-1, 1], got shape {x.shape}"
                 )
-            u[:, i] = x.reshape(self.num_envs, 2)
         unknown = set(actions) - set(self.possible_agents)
         if unknown:
             raise ParameterError(
                 f"actions for unknown agents {sorted(unknown)}; agents are {self.possible_agents}"
             )
-        return np.clip(u, -1.0, 1.0) * self.game.vmax
+        return u
 
     def step(self, actions: dict):
         """One step of every game: ``(obs, rewards, terminations, truncations, infos)``,

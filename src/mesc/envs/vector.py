@@ -28,7 +28,7 @@ from gymnasium.vector.utils import batch_space
 from ..errors import ParameterError
 from ..world import Scenario
 from . import layout
-from .batched import GameBatch, Rewards, load
+from .batched import GameBatch, Rewards, load, scale_actions
 from .lanes import Lanes
 
 #: Episode length of the registered environments (steps; 50 s of game at frame_skip 10).
@@ -158,7 +158,7 @@ class PursuitVectorEnv(VectorEnv):
         self.render_mode = None
 
     def _obs(self) -> np.ndarray:
-        obs_p, obs_e = layout.observe(self.game, [self.robot])
+        obs_p, obs_e = layout.observe(self.game, (self.robot,))
         return obs_p[:, 0] if self.robot < self.game.n_p else obs_e[:, 0]
 
     def _infos(self) -> dict:
@@ -175,15 +175,24 @@ class PursuitVectorEnv(VectorEnv):
         self.lanes.reset(seed)
         return self._obs(), self._infos()
 
+    def _scaled(self, actions, out) -> None:
+        """Actions ``(B, 2)`` in [-1, 1] as velocity commands (m/s) into ``out`` (B, 2)."""
+        a = np.asarray(actions)
+        if a.dtype != np.float32:  # float32 as it comes (the action space's); else float64
+            a = a.astype(np.float64, copy=False)
+        if not scale_actions(a.reshape(self.num_envs, 2), self.game.vmax, out):
+            raise ParameterError("actions must be finite numbers in [-1, 1]")
+
     def commands(self, actions) -> np.ndarray:
         """Actions ``(B, 2)`` in [-1, 1] as velocity commands ``(B, 1, 2)`` (m/s)."""
-        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
-        if not np.isfinite(a).all():
-            raise ParameterError("actions must be finite numbers in [-1, 1]")
-        return (np.clip(a, -1.0, 1.0) * self.game.vmax)[:, None, :]
+        out = np.empty((self.num_envs, 1, 2))
+        self._scaled(actions, out[:, 0])
+        return out
 
     def step(self, actions):
-        out, _ = self.lanes.step(self.commands(actions))
+        # the commands straight into the learner's row of the driver's (R, 2, B) commands
+        self._scaled(actions, self.game.command_buffer[self.robot].T)
+        out, _ = self.lanes.step(None)
         rew = out["rewards"][:, self.robot]
         return self._obs(), rew, out["terminated"], out["truncated"], self._infos()
 
