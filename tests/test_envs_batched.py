@@ -108,18 +108,24 @@ def test_evader_learner_against_every_kind_is_simulate(kind):
         )
 
 
-def test_balanced_allocation_in_a_batch_is_simulate():
+def _two_evaders(n_pursuers: int, duration: float) -> mesc.Scenario:
+    """Two evaders, ``n_pursuers`` (at most 4) pursuers balanced between them."""
     from mesc.world import Pursuer
 
-    sc = mesc.Scenario(
-        pursuers=tuple(Pursuer(p) for p in ((0.0, 0.0), (-4.0, 3.0), (3.0, -6.0), (8.0, -2.0))),
+    at = ((0.0, 0.0), (-4.0, 3.0), (3.0, -6.0), (8.0, -2.0))[:n_pursuers]
+    return mesc.Scenario(
+        pursuers=tuple(Pursuer(p) for p in at),
         evaders=(
             Evader((6.0, 6.0), Schedule.constant((0.5, 0.2))),
             Evader((10.0, -8.0), Schedule.constant((0.3, -0.4))),
         ),
         allocation=Allocation("balanced", period=0.5),
-        simulation=mesc.SimulationParams(duration=3.0, record_every=0),
+        simulation=mesc.SimulationParams(duration=duration, record_every=0),
     )
+
+
+def test_balanced_allocation_in_a_batch_is_simulate():
+    sc = _two_evaders(4, 3.0)
     gb = GameBatch(sc, 2, learners=[], frame_skip=5)
     gb.reset([0, 0])
     for _ in range(40):
@@ -426,6 +432,50 @@ def test_actions_scale_as_numpys_clip_and_bad_commands_write_nothing():
     with pytest.raises(mesc.ParameterError, match="finite"):
         gb.step(bad)
     assert np.array_equal(_bits(gb._full), _bits(before))
+    # a wrong number of actions is refused by both environments, nothing written
+    with pytest.raises(mesc.ParameterError, match=r"5 x 2 .*\(4, 2\)"):
+        env.commands(np.zeros((4, 2)))
+    par = me.BatchedParallelEnv(num_envs=3)
+    par.reset(seed=0)
+    acts = {a: np.zeros((3, 2)) for a in par.possible_agents}
+    acts[par.possible_agents[0]] = np.zeros((2, 2))
+    with pytest.raises(mesc.ParameterError, match=r"3 x 2 .*\(2, 2\)"):
+        par.commands(acts)
+    par.close()
+
+
+def test_formation_errors_of_a_batch_are_the_one_definition_against_numpy():
+    """``GameBatch.formation_errors`` (B, P) and ``mesc.metrics.formation_errors`` of one
+    game are the same kernel; both against a NumPy reference: the distance to the own
+    evader off ``delta_it``, plus the nearest fellow of the group's off ``delta_ij``
+    (none for a pursuer alone in its group), with two evaders and balanced groups."""
+    from mesc.metrics import formation_errors
+    from mesc.params import ROW
+
+    gb = GameBatch(_two_evaders(3, 10.0), 2, learners=[], frame_skip=40)
+    gb.reset([0, 0])
+    gb.step(np.zeros((2, 0, 2)))
+    gb.reset_lanes([1], [0])  # the two lanes at different times of the game
+    P = gb._st.W.P
+    seen_alone = False
+    for _ in range(6):
+        gb.step(np.zeros((2, 0, 2)))
+        err = gb.formation_errors()
+        pos, grp, n_p = gb.native_state()[:, :, :2], gb.groups(), gb.n_p
+        assert err.shape == (2, n_p)
+        for b in range(2):
+            d_it, d_ij = P[ROW.delta_it, b], P[ROW.delta_ij, b]
+            want = np.empty(n_p)
+            for i in range(n_p):
+                want[i] = abs(np.linalg.norm(pos[b, i] - pos[b, n_p + grp[b, i]]) - d_it)
+                mates = [j for j in range(n_p) if j != i and grp[b, j] == grp[b, i]]
+                seen_alone |= not mates
+                if mates:
+                    want[i] += abs(min(np.linalg.norm(pos[b, i] - pos[b, j]) for j in mates) - d_ij)
+            np.testing.assert_allclose(err[b], want, rtol=0, atol=1e-12)
+            one = formation_errors(pos[b], grp[b], n_p, d_it, d_ij)
+            assert np.array_equal(_bits(one), _bits(err[b]))
+    assert seen_alone, "no pursuer alone in its group: the test tests less"
 
 
 def test_flags_are_the_block_state_after_every_step():

@@ -212,15 +212,16 @@ import os, signal, sys
 import multiprocessing.util as util
 
 spawn = util.spawnv_passfds
+SIG = getattr(signal, os.environ.get("MESC_TEST_SIGNAL", "SIGTERM"))
 
 
 def spawn_then_signal(path, args, passfds):
     pid = spawn(path, args, passfds)
     if any("spawn_main" in os.fsdecode(a) for a in args):  # a worker, not the tracker
         print(pid, file=sys.stdout, flush=True)
-        # SIGTERM lands after the worker process exists, before the parent has sent it
+        # the signal lands after the worker process exists, before the parent has sent it
         # what it needs to start (the window of the flaky interruption tests)
-        os.kill(os.getpid(), signal.SIGTERM)
+        os.kill(os.getpid(), SIG)
     return pid
 
 
@@ -232,22 +233,25 @@ entry()
 """
 
 
-def test_signal_while_a_worker_starts_leaves_no_traceback_and_no_worker(tmp_path):
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_signal_while_a_worker_starts_leaves_no_traceback_and_no_worker(sig, tmp_path):
     """A signal while the pool starts a worker (spawn) waits until the worker is started
     and known to the clean-up: without that the half-started worker read a closed pipe
-    and printed ``EOFError: Ran out of input`` on the shared stderr (and ran on alone)."""
+    and printed ``EOFError: Ran out of input`` on the shared stderr (and ran on alone).
+    A Ctrl-C while the first workers start is not lost either (it was ignored there, and
+    the sweep ran to its end)."""
     out = tmp_path / "s"
     proc = subprocess.Popen(
         [sys.executable, "-c", _SIGNAL_WHILE_A_WORKER_STARTS, *SWEEP, "--workers", "2",
          "--out", str(out)],
-        cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True,
+        cwd=tmp_path, env=dict(_env(), MESC_TEST_SIGNAL=sig), stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip
     stdout, err = proc.communicate(timeout=120)
     workers = {int(line) for line in stdout.split()}
     assert workers, "no worker was started"
-    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert proc.returncode == 128 + getattr(signal, sig), err
     assert "Traceback" not in err, err
-    assert err.strip().splitlines()[-1].startswith("mesc: interrupted (SIGTERM)"), err
+    assert err.strip().splitlines()[-1].startswith(f"mesc: interrupted ({sig})"), err
     assert _wait_gone(workers, 10.0) == set(), "a worker outlived the sweep"
     assert _leftovers(tmp_path) == []

@@ -68,10 +68,9 @@ def _lcg_step(sh, sl, ih, il):
 
 
 @kernel
-def _seed(seed):
-    """PCG64's state words after ``SeedSequence(seed)`` seeding, ``seed`` (uint64) below 2**63."""
-    pool = np.zeros(4, dtype=np.uint64)
-    words = np.zeros(8, dtype=np.uint64)
+def _seed(seed, pool, words):
+    """PCG64's state words after ``SeedSequence(seed)`` seeding, ``seed`` (uint64) below
+    2**63; ``pool`` (4,) and ``words`` (8,) uint64 are scratch (every entry written)."""
     # the seed's 32-bit words, least significant first (one word for a seed below 2**32)
     e0, e1 = seed & _M32, seed >> np.uint64(32)
     n_words = 2 if e1 != 0 else 1
@@ -116,8 +115,10 @@ def next_double(sh, sl, ih, il):
 
 @jit
 def _seed_all(seeds, out):
+    pool = np.empty(4, dtype=np.uint64)
+    words = np.empty(8, dtype=np.uint64)
     for b in range(seeds.shape[0]):
-        sh, sl, ih, il = _seed(np.uint64(seeds[b]))
+        sh, sl, ih, il = _seed(np.uint64(seeds[b]), pool, words)
         out[b, 0] = sh
         out[b, 1] = sl
         out[b, 2] = ih

@@ -306,8 +306,6 @@ def env_rate(
     own, with the same commands (the driver's caches warm), over the same step time."""
     import numpy as np
 
-    from .envs.batched import _put_commands
-
     env = _vector_env(num_envs, frame_skip, controller)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -337,9 +335,10 @@ def env_rate(
     finally:
         del st.advance
     fulls = []
-    for a in acts:  # the same commands as the steps gave (the learners' rows)
+    robot = env.unwrapped.robot
+    for a in acts:  # the same commands as the steps gave (the learner's row, as step writes it)
         full = np.zeros((game.n_r, 2, num_envs))
-        _put_commands(env.unwrapped.commands(a), game.learners, full)
+        env.unwrapped._scaled(a, full[robot].T)
         fulls.append(full)
     t0 = time.perf_counter()
     for i in range(n):

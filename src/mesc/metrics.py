@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from ._jit import jit, kernel
 from .params import ROW
 
 
@@ -47,23 +48,61 @@ def distance_series(result, b: int = 0) -> dict[str, np.ndarray]:
     }
 
 
+@kernel
+def formation_error_block(x, y, grp, delta_it, delta_ij, err, near):
+    """Each pursuer's formation error (m) in a block of games, into ``err`` (P, B):
+    ``|d_target - delta_it|`` plus, if it has fellows in its group (the pursuers chasing
+    the same evader), ``|d_nearest fellow - delta_ij|`` (the encirclement test's
+    distances, docs/interpretation.md section 8).  The one definition: the environments'
+    rewards and observations and :func:`formation_errors` call it.
+
+    ``x, y`` (R, B) positions (m, pursuers first), ``grp`` (P, B) evader index per
+    pursuer, ``delta_it, delta_ij`` (B,) (m); ``near`` (B,) is scratch.  Inner loops over
+    the games, so that they vectorise.
+    """
+    n_p, nb = grp.shape
+    for i in range(n_p):
+        for b in range(nb):
+            t = n_p + grp[i, b]
+            dx = x[i, b] - x[t, b]
+            dy = y[i, b] - y[t, b]
+            err[i, b] = abs(math.sqrt(dx * dx + dy * dy) - delta_it[b])
+            near[b] = math.inf
+        for j in range(n_p):
+            if j == i:
+                continue
+            for b in range(nb):
+                dx = x[i, b] - x[j, b]
+                dy = y[i, b] - y[j, b]
+                d = math.sqrt(dx * dx + dy * dy)
+                near[b] = min(near[b], d) if grp[j, b] == grp[i, b] else near[b]
+        for b in range(nb):
+            e = err[i, b]
+            err[i, b] = e + abs(near[b] - delta_ij[b]) if near[b] < math.inf else e
+
+
+@jit
+def block_formation_errors(x, y, grp, delta_it, delta_ij, err):
+    """:func:`formation_error_block` called from Python (its scratch allocated here)."""
+    formation_error_block(x, y, grp, delta_it, delta_ij, err, np.empty(grp.shape[1]))
+
+
 def formation_errors(
     pos: np.ndarray, group: np.ndarray, n_p: int, delta_it: float, delta_ij: float
 ) -> np.ndarray:
-    """Each pursuer's formation error (m), ``(P,)``: ``|d_target - delta_it|`` plus, if it
-    has fellows in its group (the pursuers chasing the same evader), ``|d_nearest fellow -
-    delta_ij|`` (the encirclement test's distances, docs/interpretation.md section 8).
+    """Each pursuer's formation error (m), ``(P,)``, of one game
+    (:func:`formation_error_block`).
 
     ``pos`` (R, 2) positions (pursuers first), ``group`` (P,) evader index per pursuer.
     """
-    err = np.zeros(n_p)
-    for i in range(n_p):
-        err[i] = abs(float(np.linalg.norm(pos[i] - pos[n_p + group[i]])) - delta_it)
-        fellows = [j for j in range(n_p) if j != i and group[j] == group[i]]
-        if fellows:
-            near = min(float(np.linalg.norm(pos[i] - pos[j])) for j in fellows)
-            err[i] += abs(near - delta_ij)
-    return err
+    pos = np.asarray(pos, dtype=float)
+    grp = np.asarray(group, dtype=np.int64).reshape(n_p, 1)
+    err = np.empty((n_p, 1))
+    block_formation_errors(
+        np.ascontiguousarray(pos[:, 0:1]), np.ascontiguousarray(pos[:, 1:2]), grp,
+        np.array([float(delta_it)]), np.array([float(delta_ij)]), err,
+    )  # fmt: skip
+    return err[:, 0]
 
 
 def _opt(x: float) -> float | None:

@@ -751,14 +751,26 @@ def _run_pool(
 
     main = threading.current_thread() is threading.main_thread()
     try:
-        # the workers start while SIGINT is ignored, so they inherit that: Ctrl-C (sent to
-        # the whole process group) is the parent's to handle, even before they have started
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        # the workers start while SIGINT is blocked, and a process keeps its signal mask
+        # across exec: Ctrl-C (sent to the whole process group) is the parent's to handle,
+        # even before a worker has started (from its start on it ignores SIGINT,
+        # _init_worker, which also drops one pending).  In the parent a Ctrl-C in that
+        # window stays pending and is delivered when the mask is restored: not lost, as
+        # it was when SIGINT was ignored here (where there are no signal masks, it still is)
+        masks = main and hasattr(signal, "pthread_sigmask")
+        old_mask: set = set()
+        old_handler: Any = None
+        if masks:
+            old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        elif main:
+            old_handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             fill(2 * workers)
         finally:
-            if main:
-                signal.signal(signal.SIGINT, old)
+            if masks:
+                signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+            elif main:
+                signal.signal(signal.SIGINT, old_handler)
         while running:
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in sorted(done, key=lambda f: running[f]):

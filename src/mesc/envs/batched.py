@@ -42,6 +42,7 @@ from .._jit import jit
 from ..driver import Stepper, compiled, games_of
 from ..errors import ParameterError
 from ..imperfections import FLAG_POSITION, FLAG_VELOCITY, measure, unmeasure
+from ..metrics import block_formation_errors, formation_error_block
 from ..params import ROW
 from ..robot import earth_velocity, from_native
 from ..stages import make_block
@@ -498,9 +499,11 @@ class GameBatch:
         ``|d_nearest fellow - delta_ij|`` where it has fellows (as
         :func:`mesc.metrics.formation_errors`)."""
         st = self._st
-        err = np.empty((self.num_envs, self.n_p))
-        _formation(st.S.x, st.S.y, st.S.grp, st.W.P[ROW.delta_it], st.W.P[ROW.delta_ij], err)
-        return err
+        err = np.empty((self.n_p, self.num_envs))
+        block_formation_errors(
+            st.S.x, st.S.y, st.S.grp, st.W.P[ROW.delta_it], st.W.P[ROW.delta_ij], err
+        )
+        return np.ascontiguousarray(err.T)
 
     def outcome(self) -> dict[str, np.ndarray]:
         """Rewards ``(B, R)`` of this step, and terminated, truncated ``(B,)``; how many
@@ -516,9 +519,10 @@ class GameBatch:
         trunc = np.empty(B, dtype=np.bool_)
         self.n_ended = _outcome(
             S.x, S.y, S.grp, W.P[ROW.delta_it], W.P[ROW.delta_ij], self.length_scale,
-            S.last_out, S.active, S.contact_t, st.k * self.dt, self._flags_seen, self.steps,
-            self.max_cycles, r.formation / self.max_cycles, r.encircle, r.collision,
-            self.terminate_on_encircle, self.terminate_on_collision, rew, term, trunc,
+            self.encircled, self.captured, self.collided, self.diverged, self._flags_seen,
+            self.steps, self.max_cycles, r.formation / self.max_cycles, r.encircle,
+            r.collision, self.terminate_on_encircle, self.terminate_on_collision, rew, term,
+            trunc,
         )  # fmt: skip
         return {"rewards": rew, "terminated": term, "truncated": trunc}
 
@@ -597,11 +601,11 @@ def _start_sensors(S, W, n_p, full):
 
 
 @jit
-def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen, steps,
+def _outcome(x, y, grp, d_it, d_ij, L, encircled, captured, collided, diverged, seen, steps,
              max_cycles, w_dense, w_win, w_col, on_win, on_col, rew, term, trunc):  # fmt: skip
     """One step's rewards ``rew`` (B, R), terminations and truncations (B,) of the block's
-    games (the events first seen now are marked in ``seen`` (B, 3)); returns how many games
-    ended (terminated or truncated).
+    games, from their flags of this sample (:func:`_flags`; the events first seen now are
+    marked in ``seen`` (B, 3)); returns how many games ended (terminated or truncated).
 
     Term by term over the games (inner loops over ``B``, so that they vectorise), each
     game's arithmetic that of a game-by-game loop."""
@@ -611,9 +615,9 @@ def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen,
     one = np.empty(nb)
     ended = 0
     for b in range(nb):
-        win = (last_out[b] < t_now and active[b]) or math.isfinite(contact_t[1, b])
-        col = math.isfinite(contact_t[0, b]) or math.isfinite(contact_t[2, b])
-        div = not active[b]
+        win = encircled[b] or captured[b]
+        col = collided[b]
+        div = diverged[b]
         new_win = win and not seen[b, 0]
         new_col = col and not seen[b, 1]
         seen[b, 0] |= win
@@ -623,23 +627,10 @@ def _outcome(x, y, grp, d_it, d_ij, L, last_out, active, contact_t, t_now, seen,
         term[b] = div or (on_win and win) or (on_col and col)
         trunc[b] = steps[b] >= max_cycles and not term[b]
         ended += 1 if term[b] or trunc[b] else 0
+    formation_error_block(x, y, grp, d_it, d_ij, q, np.empty(nb))
     for i in range(n_p):
         for b in range(nb):
-            t = n_p + grp[i, b]
-            dx = x[i, b] - x[t, b]
-            dy = y[i, b] - y[t, b]
-            q[i, b] = abs(math.sqrt(dx * dx + dy * dy) - d_it[b])
-        near = np.full(nb, math.inf)
-        for j in range(n_p):
-            if j == i:
-                continue
-            for b in range(nb):
-                dx = x[i, b] - x[j, b]
-                dy = y[i, b] - y[j, b]
-                d = math.sqrt(dx * dx + dy * dy)
-                near[b] = min(near[b], d) if grp[j, b] == grp[i, b] else near[b]
-        for b in range(nb):
-            e = q[i, b] + abs(near[b] - d_ij[b]) if near[b] < math.inf else q[i, b]
+            e = q[i, b]
             q[i, b] = e / (e + L)
             rew[b, i] = -w_dense * q[i, b] + one[b]
     for e in range(n_r - n_p):
@@ -691,6 +682,20 @@ def scale_actions(a, vmax, out):
     return True
 
 
+def actions_as_commands(actions, vmax: float, out: np.ndarray) -> bool:
+    """The environments' actions ``(B, 2)`` in [-1, 1] (an array, a list or a torch
+    tensor) as velocity commands (m/s) into ``out`` (B, 2), by :func:`scale_actions`:
+    float32 actions as they come (the action space's dtype), any other as float64.  False,
+    with nothing written, unless the actions are ``B x 2`` finite numbers."""
+    if hasattr(actions, "detach"):  # a torch tensor
+        actions = actions.detach().cpu().numpy()
+    a = np.asarray(actions)
+    if a.dtype != np.float32:
+        a = a.astype(np.float64, copy=False)
+    nb = out.shape[0]
+    return a.size == 2 * nb and bool(scale_actions(a.reshape(nb, 2), vmax, out))
+
+
 @jit
 def _flags(last_out, active, contact_t, t_now, steps, tick, encircled, captured, collided,
            diverged):  # fmt: skip
@@ -704,27 +709,6 @@ def _flags(last_out, active, contact_t, t_now, steps, tick, encircled, captured,
         captured[b] = math.isfinite(contact_t[1, b])
         collided[b] = math.isfinite(contact_t[0, b]) or math.isfinite(contact_t[2, b])
         diverged[b] = not active[b]
-
-
-@jit
-def _formation(x, y, grp, d_it, d_ij, err):
-    """Formation errors ``err`` (B, P) of the block's games (m)."""
-    n_p, nb = grp.shape
-    for b in range(nb):
-        for i in range(n_p):
-            t = n_p + grp[i, b]
-            dx = x[i, b] - x[t, b]
-            dy = y[i, b] - y[t, b]
-            e = abs(math.sqrt(dx * dx + dy * dy) - d_it[b])
-            near = math.inf
-            for j in range(n_p):
-                if j != i and grp[j, b] == grp[i, b]:
-                    dx = x[i, b] - x[j, b]
-                    dy = y[i, b] - y[j, b]
-                    near = min(near, math.sqrt(dx * dx + dy * dy))
-            if near < math.inf:
-                e += abs(near - d_ij[b])
-            err[b, i] = e
 
 
 def _count(n) -> bool:

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import layout
-from .batched import GameBatch, Rewards, load, scale_actions
+from .batched import GameBatch, Rewards, actions_as_commands, load
 from .lanes import Lanes
 
 
@@ -172,17 +172,10 @@ class BatchedParallelEnv:
         for i, a in enumerate(self.possible_agents):
             if a not in actions:
                 continue
-            x = actions[a]
-            if hasattr(x, "detach"):  # a torch tensor
-                x = x.detach().cpu().numpy()
-            x = np.asarray(x)
-            if x.dtype != np.float32:  # float32 as it comes (the action space's); else float64
-                x = x.astype(np.float64, copy=False)
-            if x.size != 2 * self.num_envs or not scale_actions(
-                x.reshape(self.num_envs, 2), self.game.vmax, u[:, i]
-            ):
+            if not actions_as_commands(actions[a], self.game.vmax, u[:, i]):
                 raise ParameterError(
-                    f"action of {a} must be {self.num_envs} x 2 finite numbers in [-1, 1], got shape {x.shape}"
+                    f"action of {a} must be {self.num_envs} x 2 finite numbers in [-1, 1], "
+                    f"got shape {tuple(np.shape(actions[a]))}"
                 )
         unknown = set(actions) - set(self.possible_agents)
         if unknown:

@@ -28,7 +28,7 @@ from gymnasium.vector.utils import batch_space
 from ..errors import ParameterError
 from ..world import Scenario
 from . import layout
-from .batched import GameBatch, Rewards, load, scale_actions
+from .batched import GameBatch, Rewards, actions_as_commands, load
 from .lanes import Lanes
 
 #: Episode length of the registered environments (steps; 50 s of game at frame_skip 10).
@@ -177,11 +177,11 @@ class PursuitVectorEnv(VectorEnv):
 
     def _scaled(self, actions, out) -> None:
         """Actions ``(B, 2)`` in [-1, 1] as velocity commands (m/s) into ``out`` (B, 2)."""
-        a = np.asarray(actions)
-        if a.dtype != np.float32:  # float32 as it comes (the action space's); else float64
-            a = a.astype(np.float64, copy=False)
-        if not scale_actions(a.reshape(self.num_envs, 2), self.game.vmax, out):
-            raise ParameterError("actions must be finite numbers in [-1, 1]")
+        if not actions_as_commands(actions, self.game.vmax, out):
+            raise ParameterError(
+                f"actions must be {self.num_envs} x 2 finite numbers in [-1, 1], got shape "
+                f"{np.shape(actions)}"
+            )
 
     def commands(self, actions) -> np.ndarray:
         """Actions ``(B, 2)`` in [-1, 1] as velocity commands ``(B, 1, 2)`` (m/s)."""
