@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from dataclasses import fields
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -19,6 +23,34 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile("mesc")
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Before a parallel session's workers start (``pytest -n N``, as ``make test`` runs it),
+    compile the drivers of the built-in controller kinds into the on-disk cache, split over
+    ``N`` processes (``tests/warm_cache.py``): each takes minutes, and the workers would
+    otherwise compile the same ones at once.  ``MESC_TEST_WARM=0`` skips it."""
+    config = session.config
+    workers = getattr(config.option, "numprocesses", None)
+    if hasattr(config, "workerinput") or not isinstance(workers, int) or workers < 2:
+        return
+    if os.environ.get("MESC_TEST_WARM", "1") == "0":
+        return
+    from mesc.controllers import get_controller, kinds
+
+    stages: dict = {}
+    for kind in kinds():  # one driver per stage (kinds may share one)
+        if get_controller(kind).stage.__module__.startswith("mesc."):  # not a user's plug-in
+            stages.setdefault(get_controller(kind).stage, kind)
+    kinds = list(stages.values())
+    script = Path(__file__).with_name("warm_cache.py")
+    procs = [
+        subprocess.Popen([sys.executable, str(script), *kinds[i::workers]])
+        for i in range(min(workers, len(kinds)))
+    ]
+    # a failure to compile is left to the tests to report (with their own names)
+    for proc in procs:
+        proc.wait()
 
 
 @pytest.fixture(scope="session")

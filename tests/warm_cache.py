@@ -1,0 +1,42 @@
+"""Compile the simulation drivers of some controller kinds into the on-disk cache.
+
+Run by ``conftest.py`` before a parallel test session (``pytest -n N``): each driver takes
+minutes to compile, and the test workers would otherwise compile the same ones at the same
+time.  The drivers are split over ``N`` processes here, so that they compile on every core
+once, and the workers load them from the cache.  Not a test module (no ``test_`` prefix).
+
+Usage: ``python tests/warm_cache.py KIND [KIND ...]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+
+
+def warm(kind: str) -> None:
+    """Compile the driver of ``kind``: a game run through :func:`mesc.driver.run`, and the
+    environments' stepping (:class:`mesc.driver.Stepper`, the kind's baseline commands)."""
+    from mesc.driver import Stepper
+    from mesc.engine import simulate
+    from mesc.experiments import scenario_c
+    from mesc.params import SimulationParams
+    from mesc.world import Batch
+
+    sc = scenario_c(1).replace(simulation=SimulationParams(duration=0.05))
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, options=None))
+    simulate(sc)
+    st = Stepper(Batch.from_scenarios([sc]))
+    st.advance(st.commands(), 1)
+
+
+def main(kinds: list[str]) -> None:
+    for kind in kinds:
+        t0 = time.perf_counter()
+        warm(kind)
+        print(f"warm_cache: {kind} in {time.perf_counter() - t0:.0f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
