@@ -21,12 +21,13 @@ $(VENV)/.installed-dev: $(BIN)/python pyproject.toml
 reproduce: $(VENV)/.installed
 	$(BIN)/mesc reproduce --out $(OUT)
 
-# pytest on every core (at most 4 workers, a test file per worker at a time); the drivers
-# of the built-in controller kinds are compiled first, split over the workers (conftest.py)
+# pytest on every core (at most 4 workers, a test file per worker at a time, the files that
+# compile drivers of their own first); the drivers of the built-in controller kinds are
+# compiled before, split over the workers (tests/conftest.py)
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m mypy
-	$(BIN)/python -m pytest -n auto --maxprocesses 4 --dist loadfile
+	$(BIN)/python -m pytest -n auto --maxprocesses 4 --dist loadfile --no-loadscope-reorder
 
 # mypy over src/ (configured in pyproject.toml)
 typecheck: $(VENV)/.installed-dev

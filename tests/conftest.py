@@ -25,6 +25,17 @@ settings.register_profile(
 settings.load_profile("mesc")
 
 
+#: Test files that compile drivers of their own (plug-in kinds, an edited source tree), minutes
+#: each: collected first, so that in a parallel session (``--no-loadscope-reorder``, as
+#: ``make test`` runs it) they start at once and the other workers run the rest meanwhile.
+FIRST = ("test_plugins.py", "test_no_stale_code.py")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Move the files of :data:`FIRST` to the front (each file's own order kept)."""
+    items.sort(key=lambda item: FIRST.index(item.path.name) if item.path.name in FIRST else 99)
+
+
 def pytest_sessionstart(session: pytest.Session) -> None:
     """Before a parallel session's workers start (``pytest -n N``, as ``make test`` runs it),
     compile the drivers of the built-in controller kinds into the on-disk cache, split over
@@ -42,15 +53,20 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     for kind in kinds():  # one driver per stage (kinds may share one)
         if get_controller(kind).stage.__module__.startswith("mesc."):  # not a user's plug-in
             stages.setdefault(get_controller(kind).stage, kind)
-    kinds = list(stages.values())
+    names = list(stages.values())
     script = Path(__file__).with_name("warm_cache.py")
     procs = [
-        subprocess.Popen([sys.executable, str(script), *kinds[i::workers]])
-        for i in range(min(workers, len(kinds)))
+        subprocess.Popen([sys.executable, str(script), *names[i::workers]])
+        for i in range(min(workers, len(names)))
     ]
-    # a failure to compile is left to the tests to report (with their own names)
+    # a failure to compile is left to the tests to report (with their own names), and a
+    # warm-up that hangs is stopped: the tests then compile what they need themselves
     for proc in procs:
-        proc.wait()
+        try:
+            proc.wait(timeout=1800)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 @pytest.fixture(scope="session")

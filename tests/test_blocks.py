@@ -194,3 +194,25 @@ def test_schedules_with_segments_fast_evaders_and_moving_obstacles():
         )
         games[b] = games[b].replace(obstacles=obs)
     _same(games)
+
+
+def test_games_and_environments_call_one_compiled_driver_loop():
+    """A game (``mesc.driver.run``) and the environments' stepping (``Stepper``) call the
+    driver's observation and loop with the same argument types: a kind is compiled once
+    for both (numba compiles a literal argument, such as a constant ``0``, as a signature of
+    its own, minutes of compilation each)."""
+    from mesc.driver import Stepper, compiled
+
+    sc = shipped("C1")
+    sc = sc.replace(simulation=sc.simulation.replace(duration=0.05, record_every=0))
+    simulate(sc)
+    st = Stepper(Batch.from_scenarios([sc]))
+    st.advance(st.commands(), 1)
+    observe, advance = compiled(sc.controller.kind)[:2]
+    for fn in (observe, advance):
+        # what this process compiled or loaded, and what the disk cache holds (a driver
+        # loaded from the cache does not load the loop it calls: its index tells)
+        sigs = [str(s) for s in fn.signatures]
+        sigs += [str(key[0]) for key in fn._cache._cache_file._load_index()]
+        assert sigs
+        assert not [s for s in sigs if "Literal" in s], sigs

@@ -148,11 +148,14 @@ def _run(G, idx, block, n_e, nz, tol_pe, tol_pp, rec, n_steps, full, euler, meas
         b0 = blk * block
         lanes = idx[b0 : min(b0 + block, idx.shape[0])]
         S, W = make_block(G, lanes, n_e, nz, tol_pe, tol_pp)
-        OBSERVE(S, W, G, n_p, n_e, 0)  # noqa: F821
+        # int64 zeros, not literals: a literal argument would compile OBSERVE and ADVANCE
+        # a second time (minutes), beside the int64 signature the environments call
+        zero = np.int64(0)
+        OBSERVE(S, W, G, n_p, n_e, zero)  # noqa: F821
         no_given = np.zeros(0, dtype=np.bool_)
         no_gu = np.zeros((0, 2, 0))
-        ADVANCE(S, W, G, rec, n_p, n_e, n_steps, n_steps, full, euler, measured, 0, no_given,  # noqa: F821
-                no_gu)  # fmt: skip
+        ADVANCE(S, W, G, rec, n_p, n_e, n_steps, n_steps, full, euler, measured, zero,  # noqa: F821
+                no_given, no_gu)  # fmt: skip
         store_block(S, W, n_e, final, mins, mins_t, contact_t, status, fail_robot, fail_t,
                     encircle_t, encircle_te, group_final)  # fmt: skip
 
