@@ -51,8 +51,9 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 
     stages: dict = {}
     for kind in kinds():  # one driver per stage (kinds may share one)
-        if get_controller(kind).stage.__module__.startswith("mesc."):  # not a user's plug-in
-            stages.setdefault(get_controller(kind).stage, kind)
+        stage = get_controller(kind).stage
+        if stage.__module__.startswith("mesc."):  # not a user's plug-in
+            stages.setdefault(stage, kind)
     names = list(stages.values())
     script = Path(__file__).with_name("warm_cache.py")
     procs = [

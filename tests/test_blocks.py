@@ -201,14 +201,11 @@ def test_games_and_environments_call_one_compiled_driver_loop():
     driver's observation and loop with the same argument types: a kind is compiled once
     for both (numba compiles a literal argument, such as a constant ``0``, as a signature of
     its own, minutes of compilation each)."""
-    from mesc.driver import Stepper, compiled
+    from mesc.driver import compiled
+    from warm_cache import warm  # a game and a Stepper step of the kind
 
-    sc = shipped("C1")
-    sc = sc.replace(simulation=sc.simulation.replace(duration=0.05, record_every=0))
-    simulate(sc)
-    st = Stepper(Batch.from_scenarios([sc]))
-    st.advance(st.commands(), 1)
-    observe, advance = compiled(sc.controller.kind)[:2]
+    warm("modified")
+    observe, advance = compiled("modified")[:2]
     for fn in (observe, advance):
         # what this process compiled or loaded, and what the disk cache holds (a driver
         # loaded from the cache does not load the loop it calls: its index tells)
