@@ -96,16 +96,21 @@ def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold, g
     dt = W.P[ROW.dt, 0]
     k = S.k[0]
     live = 1
+    # the evaders' commands (limited) are held in S.ux, S.uy until their schedules change
+    # (evader_commands says when); nothing else writes those rows within this call, and
+    # they are computed afresh at its first sample
+    until = -math.inf
     while True:
         t = k * dt
         last = k >= k1
         if last and not (rec.every > 0 and k == n_steps):
             break
         if hold != 1:
-            evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
-            if hold == 2:
-                _give(S, given, gu, n_p, n_r)
-            limit_commands(S, W, n_p, n_r)
+            if not t + 1e-9 * dt < until:
+                until = evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
+                if hold == 2:
+                    _give(S, given, gu, n_p, n_r)
+                limit_commands(S, W, n_p, n_r)
             fm = measure(S, W, n_p, n_e, k, full, measured)
             if W.imp[FLAG_POSITION]:
                 sense(S, W, n_p, n_e)  # what the controller senses, from the measurements

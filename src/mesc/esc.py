@@ -87,8 +87,10 @@ def esc_gradient(S, W, n_p, n_e):
                 kao = P[ROW.k_ao, ln]
                 gx = W.gx[i, ln]
                 gy = W.gy[i, ln]
-                W.gx[i, ln] = gx + kaa * dx * g if pair else (gx + kao * dx * go if other else gx)
-                W.gy[i, ln] = gy + kaa * dy * g if pair else (gy + kao * dy * go if other else gy)
+                # a term or -0.0 added (x + -0.0 is x): a select that stores gx back unchanged
+                # vectorises with masked stores, slow on AMD cores (mesc._jit.kept)
+                W.gx[i, ln] = gx + (kaa * dx * g if pair else (kao * dx * go if other else -0.0))
+                W.gy[i, ln] = gy + (kaa * dy * g if pair else (kao * dy * go if other else -0.0))
         if sparse:
             # obstacles in range are few (a pursuer has one within r_obs about 1 % of the
             # time): visit only those, lane by lane, from the sensing stage's bit mask
@@ -122,8 +124,8 @@ def esc_gradient(S, W, n_p, n_e):
                     d2 = dx * dx + dy * dy
                     g = attraction_repulsion(math.sqrt(d2), P[ROW.delta_ik, ln])
                     inside = d2 < P[ROW.r_obs2, ln]
-                    W.gx[i, ln] = W.gx[i, ln] + P[ROW.k_ao, ln] * dx * g if inside else W.gx[i, ln]
-                    W.gy[i, ln] = W.gy[i, ln] + P[ROW.k_ao, ln] * dy * g if inside else W.gy[i, ln]
+                    W.gx[i, ln] = W.gx[i, ln] + (P[ROW.k_ao, ln] * dx * g if inside else -0.0)
+                    W.gy[i, ln] = W.gy[i, ln] + (P[ROW.k_ao, ln] * dy * g if inside else -0.0)
 
 
 @kernel

@@ -314,13 +314,14 @@ def _measure_rows(S, W, X, Y, SX, SY, j0, robots, k, kd_all):
             for ln in range(nl):
                 sp = P[ROW.position_noise, ln]
                 n1, n2 = normals_of(mix64(W.keys[STREAM_POSITION, j, ln] ^ np.uint64(k - W.k0[ln])))
-                X[r, ln] = X[r, ln] + sp * n1 if sp > 0.0 else X[r, ln]
-                Y[r, ln] = Y[r, ln] + sp * n2 if sp > 0.0 else Y[r, ln]
+                # a term or -0.0 added (x + -0.0 is x): see mesc._jit.kept
+                X[r, ln] = X[r, ln] + (sp * n1 if sp > 0.0 else -0.0)
+                Y[r, ln] = Y[r, ln] + (sp * n2 if sp > 0.0 else -0.0)
         if robots and imp[FLAG_BIAS]:
             for ln in range(nl):
                 on = P[ROW.bias, ln] > 0.0
-                X[r, ln] = X[r, ln] + W.bx[j, ln] if on else X[r, ln]
-                Y[r, ln] = Y[r, ln] + W.by[j, ln] if on else Y[r, ln]
+                X[r, ln] = X[r, ln] + (W.bx[j, ln] if on else -0.0)
+                Y[r, ln] = Y[r, ln] + (W.by[j, ln] if on else -0.0)
         if imp[FLAG_DROPOUT]:
             for ln in range(nl):
                 pd = P[ROW.dropout, ln]
@@ -349,10 +350,10 @@ def measure(S, W, n_p, n_e, k, full, measured):
     """
     nl = S.x.shape[1]
     n_r = S.x.shape[0]
-    kd_all = np.int64(W.P[ROW.delay_samples, 0])
-    for ln in range(nl):
-        kd_all = kd_all if np.int64(W.P[ROW.delay_samples, ln]) == kd_all else -1
     if W.imp[FLAG_POSITION]:
+        kd_all = np.int64(W.P[ROW.delay_samples, 0])
+        for ln in range(nl):
+            kd_all = kd_all if np.int64(W.P[ROW.delay_samples, ln]) == kd_all else -1
         _measure_rows(S, W, S.x, S.y, W.sx, W.sy, 0, True, k, kd_all)
         _measure_rows(S, W, S.ox, S.oy, W.sox, W.soy, n_r, False, k, kd_all)
     if not W.imp[FLAG_VELOCITY]:
@@ -387,8 +388,8 @@ def measure(S, W, n_p, n_e, k, full, measured):
                 n1, n2 = normals_of(
                     mix64(W.keys[STREAM_VELOCITY, row, ln] ^ np.uint64(k - W.k0[ln]))
                 )
-                W.mvx[e, ln] = W.mvx[e, ln] + sv * n1 if sv > 0.0 else W.mvx[e, ln]
-                W.mvy[e, ln] = W.mvy[e, ln] + sv * n2 if sv > 0.0 else W.mvy[e, ln]
+                W.mvx[e, ln] = W.mvx[e, ln] + (sv * n1 if sv > 0.0 else -0.0)
+                W.mvy[e, ln] = W.mvy[e, ln] + (sv * n2 if sv > 0.0 else -0.0)
         if W.imp[FLAG_DROPOUT]:
             # the same event as the robot's position (one dropout covers both)
             for ln in range(nl):
@@ -439,8 +440,9 @@ def actuate(S, W, k):
             for ln in range(nl):
                 sn = P[ROW.torque_noise, ln]
                 n1, n2 = normals_of(mix64(W.keys[STREAM_TORQUE, r, ln] ^ np.uint64(k - W.k0[ln])))
-                S.tr[r, ln] = S.tr[r, ln] + sn * n1 if sn > 0.0 else S.tr[r, ln]
-                S.tl[r, ln] = S.tl[r, ln] + sn * n2 if sn > 0.0 else S.tl[r, ln]
+                # a term or -0.0 added (x + -0.0 is x): see mesc._jit.kept
+                S.tr[r, ln] = S.tr[r, ln] + (sn * n1 if sn > 0.0 else -0.0)
+                S.tl[r, ln] = S.tl[r, ln] + (sn * n2 if sn > 0.0 else -0.0)
         if W.imp[FLAG_TORQUE_LIMIT]:
             for ln in range(nl):
                 lim = P[ROW.torque_limit, ln]

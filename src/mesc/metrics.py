@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit, kernel
+from ._jit import jit, kept, kernel
 from .params import ROW
 
 
@@ -75,10 +75,11 @@ def formation_error_block(x, y, grp, delta_it, delta_ij, err, near):
                 dx = x[i, b] - x[j, b]
                 dy = y[i, b] - y[j, b]
                 d = math.sqrt(dx * dx + dy * dy)
-                near[b] = min(near[b], d) if grp[j, b] == grp[i, b] else near[b]
+                # (kept, -0.0: no write-back selects, which vectorise slowly; mesc._jit.kept)
+                nr = kept(near[b])
+                near[b] = min(nr, d) if grp[j, b] == grp[i, b] else nr
         for b in range(nb):
-            e = err[i, b]
-            err[i, b] = e + abs(near[b] - delta_ij[b]) if near[b] < math.inf else e
+            err[i, b] = err[i, b] + (abs(near[b] - delta_ij[b]) if near[b] < math.inf else -0.0)
 
 
 @jit

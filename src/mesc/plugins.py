@@ -248,8 +248,9 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
                     bx, by = OBSTACLE(xi, yi, xj, yj, d, P[ROW.body_radius, ln], p)  # noqa: F821
                     gx = S.ux[i, ln]
                     gy = S.uy[i, ln]
-                    S.ux[i, ln] = gx + ax if pair else (gx + bx if other else gx)
-                    S.uy[i, ln] = gy + ay if pair else (gy + by if other else gy)
+                    # a term or -0.0 added (x + -0.0 is x): see mesc._jit.kept
+                    S.ux[i, ln] = gx + (ax if pair else (bx if other else -0.0))
+                    S.uy[i, ln] = gy + (ay if pair else (by if other else -0.0))
         if OBSTACLES and n_o <= 63:  # noqa: F821
             # the obstacles in range, lane by lane, from the sensing stage's bit mask
             for ln in range(nl):

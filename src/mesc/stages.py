@@ -54,7 +54,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from ._jit import jit, kernel
+from ._jit import jit, kept, kernel
 from ._trig import sincos
 from .allocation import allocate_balanced, workspace
 from .autopilot import autopilot_torque_cs
@@ -214,11 +214,10 @@ def clip_speed(vx, vy, speed_limit):
     autopilot (:func:`limit_commands`).
     """
     sp2 = vx * vx + vy * vy
-    if sp2 > speed_limit * speed_limit:
-        scale = speed_limit / math.sqrt(sp2)
-        vx *= scale
-        vy *= scale
-    return vx, vy
+    # scaled by 1.0 below the limit (the same bits), not left as they are: a command
+    # written back unchanged vectorises with masked stores (mesc._jit.kept)
+    scale = speed_limit / math.sqrt(sp2) if sp2 > speed_limit * speed_limit else 1.0
+    return vx * scale, vy * scale
 
 
 # ---------------------------------------------------------------- block construction
@@ -466,15 +465,35 @@ def sense(S, W, n_p, n_e):
             W.dpe_ownd[i, ln] = math.sqrt(d2)
             W.mk[i, ln] = 0
             W.nearo[i, ln] = math.inf
-        for o in range(n_o):
-            # (with more than 63 obstacles the mask is not read; min keeps the shift defined)
-            bit = np.int64(1) << min(o, 63)
+        if nl >= 8:  # obstacle by obstacle, the lanes' loop innermost (it vectorises)
+            for o in range(n_o):
+                for ln in range(nl):
+                    W.nearo[i, ln], W.mk[i, ln] = _near_obstacle(
+                        S.x[i, ln] - S.ox[o, ln], S.y[i, ln] - S.oy[o, ln], P[ROW.r_obs2, ln],
+                        kept(W.nearo[i, ln]), W.mk[i, ln], o,
+                    )  # fmt: skip
+        else:  # a narrow block (a single game): the obstacles innermost, in registers
             for ln in range(nl):
-                dx = S.x[i, ln] - S.ox[o, ln]
-                dy = S.y[i, ln] - S.oy[o, ln]
-                d2 = dx * dx + dy * dy
-                W.nearo[i, ln] = min(W.nearo[i, ln], d2)
-                W.mk[i, ln] |= bit if d2 < P[ROW.r_obs2, ln] else 0
+                near = math.inf
+                mk = np.int64(0)
+                for o in range(n_o):
+                    near, mk = _near_obstacle(
+                        S.x[i, ln] - S.ox[o, ln], S.y[i, ln] - S.oy[o, ln], P[ROW.r_obs2, ln],
+                        near, mk, o,
+                    )  # fmt: skip
+                W.nearo[i, ln] = near
+                W.mk[i, ln] = mk
+
+
+@kernel
+def _near_obstacle(dx, dy, r_obs2, near, mk, o):
+    """The nearest obstacle so far (squared distance ``near``) and the bit mask ``mk`` of
+    those within ``r_obs`` (squared ``r_obs2``), with obstacle ``o`` at ``(dx, dy)`` from
+    the pursuer (m); the same bits in either loop order of :func:`sense`."""
+    d2 = dx * dx + dy * dy
+    # (with more than 63 obstacles the mask is not read; min keeps the shift defined)
+    bit = np.int64(1) << min(o, 63)
+    return min(near, d2), mk | (bit if d2 < r_obs2 else 0)
 
 
 @kernel
@@ -496,15 +515,16 @@ def update_metrics(S, W, n_p, n_e, t):
         acc[0, ln] = S.mins[0, ln]
         acc[1, ln] = S.mins[1, ln]
         acc[2, ln] = S.mins[2, ln]
+    # (kept(): the unchanged values stored unconditionally, see mesc._jit.kept)
     for i in range(n_p):
         for j in range(i + 1, n_p):
             for ln in range(nl):
-                acc[0, ln] = min(acc[0, ln], W.dpp[i, j, ln])
+                acc[0, ln] = min(kept(acc[0, ln]), W.dpp[i, j, ln])
         for e in range(n_e):
             for ln in range(nl):
-                acc[1, ln] = min(acc[1, ln], W.dpe[i, e, ln])
+                acc[1, ln] = min(kept(acc[1, ln]), W.dpe[i, e, ln])
         for ln in range(nl):
-            acc[2, ln] = min(acc[2, ln], W.nearo[i, ln])
+            acc[2, ln] = min(kept(acc[2, ln]), W.nearo[i, ln])
     rescan = False
     for ln in range(nl):  # branch-free, so that it vectorises
         act = S.active[ln]
@@ -514,17 +534,17 @@ def update_metrics(S, W, n_p, n_e, t):
         new_pp = act & (a_pp < S.mins[0, ln])
         new_pe = act & (a_pe < S.mins[1, ln])
         new_po = act & (a_po < S.mins[2, ln])
-        S.mins_t[0, ln] = t if new_pp else S.mins_t[0, ln]
-        S.mins_t[1, ln] = t if new_pe else S.mins_t[1, ln]
-        S.mins_t[2, ln] = t if new_po else S.mins_t[2, ln]
-        S.mins[0, ln] = a_pp if new_pp else S.mins[0, ln]
-        S.mins[1, ln] = a_pe if new_pe else S.mins[1, ln]
-        S.mins[2, ln] = a_po if new_po else S.mins[2, ln]
+        S.mins_t[0, ln] = t if new_pp else kept(S.mins_t[0, ln])
+        S.mins_t[1, ln] = t if new_pe else kept(S.mins_t[1, ln])
+        S.mins_t[2, ln] = t if new_po else kept(S.mins_t[2, ln])
+        S.mins[0, ln] = a_pp if new_pp else kept(S.mins[0, ln])
+        S.mins[1, ln] = a_pe if new_pe else kept(S.mins[1, ln])
+        S.mins[2, ln] = a_po if new_po else kept(S.mins[2, ln])
         c2 = W.P[ROW.contact2, ln]
         hit_pp = act & (a_pp < c2) & math.isnan(S.contact_t[0, ln])
         hit_pe = act & (a_pe < c2) & math.isnan(S.contact_t[1, ln])
-        S.contact_t[0, ln] = t if hit_pp else S.contact_t[0, ln]
-        S.contact_t[1, ln] = t if hit_pe else S.contact_t[1, ln]
+        S.contact_t[0, ln] = t if hit_pp else kept(S.contact_t[0, ln])
+        S.contact_t[1, ln] = t if hit_pe else kept(S.contact_t[1, ln])
         rescan |= act & (a_po < W.c_po[ln]) & math.isnan(S.contact_t[2, ln])
     if rescan:
         for ln in range(nl):
@@ -553,7 +573,8 @@ def update_metrics(S, W, n_p, n_e, t):
                 lo, hi = min(i, j), max(i, j)
                 for ln in range(nl):
                     fellow = (n_e == 1) or (S.grp[j, ln] == S.grp[i, ln])
-                    W.near[ln] = min(W.near[ln], W.dpp[lo, hi, ln]) if fellow else W.near[ln]
+                    near = kept(W.near[ln])
+                    W.near[ln] = min(near, W.dpp[lo, hi, ln]) if fellow else near
             for ln in range(nl):
                 member = (n_e == 1) or (S.grp[i, ln] == e)
                 d2 = W.dpe[i, e, ln]
@@ -565,10 +586,10 @@ def update_metrics(S, W, n_p, n_e, t):
         for ln in range(nl):
             chased = W.mem[ln] > 0
             enc_e = chased & W.oke[ln]
-            S.last_out_e[e, ln] = t if S.active[ln] & ~enc_e else S.last_out_e[e, ln]
+            S.last_out_e[e, ln] = t if S.active[ln] & ~enc_e else kept(S.last_out_e[e, ln])
             W.ok[ln] &= ~(chased & ~W.oke[ln])
     for ln in range(nl):
-        S.last_out[ln] = t if S.active[ln] & ~W.ok[ln] else S.last_out[ln]
+        S.last_out[ln] = t if S.active[ln] & ~W.ok[ln] else kept(S.last_out[ln])
 
 
 # ---------------------------------------------------------------- command stages
@@ -577,9 +598,16 @@ def update_metrics(S, W, n_p, n_e, t):
 @kernel
 def evader_commands(S, W, G, MOTION, n_p, n_e, t):
     """Every evader's command at ``t``: its schedule, or its strategy (:mod:`mesc.evaders`,
-    dispatched by ``MOTION``), before the speed limit."""
+    dispatched by ``MOTION``), before the speed limit.
+
+    Returns the time (s) until which these commands stay what they are: the earliest start
+    of a next schedule segment over the block's evaders and lanes (``inf`` when none
+    follows), or ``-inf`` when some evader follows a strategy (recomputed at every sample).
+    Until then a sample with ``t + 1e-9 T`` below it gives the same commands, bit for bit.
+    """
     nl = S.x.shape[1]
     dt = W.P[ROW.dt, 0]
+    until = math.inf
     for e in range(n_e):
         row = n_p + e
         for ln in range(nl):
@@ -590,13 +618,17 @@ def evader_commands(S, W, G, MOTION, n_p, n_e, t):
             S.seg[e, ln] = s
             vx = G.sched_v[b, e, s, 0]
             vy = G.sched_v[b, e, s, 1]
+            if s + 1 < G.sched_n[b, e]:
+                until = min(until, G.sched_t[b, e, s + 1])
             if G.mkind[b, e] != 0:  # a strategy; the paper's schedule needs no call
+                until = -math.inf
                 vx, vy, S.wpi[e, ln] = MOTION(
                     G.mkind[b, e], G.mpar[b, e], G.mwps[b, e], G.mwps_n[b, e], S.wpi[e, ln],
                     S.x[row, ln], S.y[row, ln], S.x, S.y, n_p, ln, vx, vy,
                 )  # fmt: skip
             S.ux[row, ln] = vx
             S.uy[row, ln] = vy
+    return until
 
 
 @kernel

@@ -1,0 +1,84 @@
+"""The kernels' loops stay free of write-back selects (mesc._jit.kept), and kept() is the
+identity on the values it is used on."""
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+from numba import njit
+
+import mesc
+from mesc._jit import kept
+
+SRC = Path(mesc.__file__).resolve().parent
+
+#: ``a[i] = new if c else a[i]``, ``a[i] = min(a[i], new)``: LLVM stores the unchanged
+#: value conditionally, with masked stores, several times slower on AMD cores.
+WRITE_BACK = re.compile(
+    r"^\s*(?P<t>[A-Za-z_][\w.]*\[[^\]]*\])\s*=\s*"
+    r"(?:.*\belse\s+(?P=t)\s*\)?\s*$|(?:min|max)\(\s*(?P=t)\s*,)"
+)
+
+#: The ones left, each off the hot path or without an exact rewrite.
+ALLOWED = {
+    # a measurement that drops out holds the last one; positions and velocities may be
+    # -0.0, which kept() would make +0.0 (only with sensing.dropout on)
+    ("imperfections.py", "X[r, ln] = S.hx[j, ln] if drop else X[r, ln]"),
+    ("imperfections.py", "Y[r, ln] = S.hy[j, ln] if drop else Y[r, ln]"),
+    ("imperfections.py", "W.mvx[e, ln] = S.hvx[e, ln] if drop else W.mvx[e, ln]"),
+    ("imperfections.py", "W.mvy[e, ln] = S.hvy[e, ln] if drop else W.mvy[e, ln]"),
+    # only once some lane of the block has stopped
+    ("stages.py", "old[r, ln] = new[r, ln] if active[ln] else old[r, ln]"),
+    # integers (x + 0 folds away) and no faster form measured
+    ("stages.py", "W.fb[ln] = r if (not good and W.fb[ln] < 0) else W.fb[ln]"),
+    # once per block, when it is made
+    ("stages.py", "c_po[ln] = max(c_po[ln], reach2[o, ln])"),
+}
+
+
+def test_kernels_have_no_write_back_selects_but_the_listed_ones():
+    found = set()
+    for path in sorted(SRC.rglob("*.py")):
+        text = path.read_text()
+        if "@kernel" not in text and "@jit" not in text:
+            continue  # plain Python (figures, files): no compiled loops
+        for line in text.splitlines():
+            if WRITE_BACK.search(line):
+                found.add((path.name, line.strip()))
+    assert found - ALLOWED == set(), "use kept() or add `term if c else -0.0` (mesc._jit.kept)"
+    # the pattern finds what it is meant to find (and the list is not stale)
+    assert found == ALLOWED
+    assert WRITE_BACK.search("    W.gx[i, ln] = gx + t if pair else W.gx[i, ln]")
+    assert WRITE_BACK.search("    acc[0, ln] = min(acc[0, ln], d2)")
+    assert not WRITE_BACK.search("    acc[0, ln] = min(kept(acc[0, ln]), d2)")
+
+
+@njit
+def _kept_all(a):
+    out = np.empty_like(a)
+    for i in range(a.size):
+        out[i] = kept(a[i])
+    return out
+
+
+@njit
+def _plus_minus_zero(a):
+    out = np.empty_like(a)
+    for i in range(a.size):
+        out[i] = a[i] + (-0.0 if a[i] == a[i] else -0.0)
+    return out
+
+
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=True, allow_subnormal=True), min_size=1))
+def test_kept_is_the_identity_bit_for_bit_except_on_minus_zero(xs):
+    a = np.array(xs, dtype=float)
+    a = a[~((a == 0.0) & np.signbit(a))]  # -0.0 excluded: kept() makes it +0.0 (documented)
+    a = np.concatenate([a, [np.nan, -np.nan, math.inf, -math.inf, 0.0, 5e-324]])  # quiet NaNs
+    assert np.array_equal(_kept_all(a).view(np.int64), a.view(np.int64))
+    # the conditional term's neutral element: x + -0.0 is x for every x, -0.0 included
+    b = np.concatenate([a, [-0.0]])
+    assert np.array_equal(_plus_minus_zero(b).view(np.int64), b.view(np.int64))
+    assert np.signbit(_kept_all(np.array([-0.0]))[0]) == False  # noqa: E712 - the caveat
