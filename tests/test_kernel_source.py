@@ -65,10 +65,11 @@ def _kept_all(a):
 
 
 @njit
-def _plus_minus_zero(a):
+def _plus(a, z):
+    """``a + z`` element by element, ``z`` given at run time (a constant would be folded)."""
     out = np.empty_like(a)
     for i in range(a.size):
-        out[i] = a[i] + (-0.0 if a[i] == a[i] else -0.0)
+        out[i] = a[i] + z[i]
     return out
 
 
@@ -80,5 +81,5 @@ def test_kept_is_the_identity_bit_for_bit_except_on_minus_zero(xs):
     assert np.array_equal(_kept_all(a).view(np.int64), a.view(np.int64))
     # the conditional term's neutral element: x + -0.0 is x for every x, -0.0 included
     b = np.concatenate([a, [-0.0]])
-    assert np.array_equal(_plus_minus_zero(b).view(np.int64), b.view(np.int64))
-    assert np.signbit(_kept_all(np.array([-0.0]))[0]) == False  # noqa: E712 - the caveat
+    assert np.array_equal(_plus(b, np.full_like(b, -0.0)).view(np.int64), b.view(np.int64))
+    assert not np.signbit(_kept_all(np.array([-0.0]))[0])  # the caveat: -0.0 becomes +0.0

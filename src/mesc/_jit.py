@@ -90,10 +90,10 @@ def kept(x):
     Written ``a[i] = new if c else a[i]`` (or ``min(a[i], new)``), LLVM drops the store of
     the unchanged value and vectorises the loop with masked stores (``vmaskmovpd``), which
     are microcoded on AMD cores: the sensing stage's obstacle loop took 1.8 us a 64-game
-    block-step with them, 0.8 without.  ``x + 0.0`` is ``x`` bit for bit (a quiet NaN keeps its payload)
-    except for -0.0, which it makes +0.0: use it only on values that are never -0.0
-    (squared distances, times, NaN, inf).  To add a term under a condition, add
-    ``term if c else -0.0`` instead (``x + -0.0`` is ``x`` for every ``x``).
+    block-step with them, 0.8 without.  ``x + 0.0`` is ``x`` bit for bit (a quiet NaN
+    keeps its payload) except for -0.0, which it makes +0.0: use it only on values that
+    are never -0.0 (squared distances, times, NaN, inf).  To add a term under a condition,
+    add ``term if c else -0.0`` instead (``x + -0.0`` is ``x`` for every ``x``).
     """
     return x + 0.0
 
