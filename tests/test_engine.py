@@ -267,6 +267,13 @@ def test_divergence_without_check_reports_status(unbounded_c1):
         arr = getattr(res, name)
         assert np.all(np.isfinite(arr[0, :k_fail])), name
         assert np.all(np.isnan(arr[0, k_fail:])), name
+    assert np.all(res.group[0, :k_fail] >= 0) and np.all(res.group[0, k_fail:] == -1)
+    # static obstacles: their t = 0 positions at every sample, after the failure too (one
+    # row in memory, a read-only view over the time axis)
+    obs = np.array([o.position for o in unbounded_c1.obstacles])
+    assert res.obstacles.shape == (1, res.t.size, obs.shape[0], 2)
+    np.testing.assert_array_equal(res.obstacles[0], np.broadcast_to(obs, res.obstacles[0].shape))
+    assert not res.obstacles.flags.writeable
     assert np.all(np.isfinite(res.final_state))
     assert np.array_equal(res.final_state[0], res.state[0, k_fail - 1])
     assert np.all(np.isfinite(res.minima))
@@ -277,6 +284,19 @@ def test_divergence_without_check_reports_status(unbounded_c1):
     assert exc.value.robot == f"pursuer {r}" and exc.value.time == pytest.approx(t_fail)
 
 
+@pytest.mark.parametrize("every", [3, 7])
+def test_sparse_recording_of_a_failed_game_is_the_dense_one_subsampled(unbounded_c1, every):
+    """Every ``every``-th row of the dense recording, the rows after the failure included
+    (NaN, group -1; written by the record stage, the arrays are allocated unfilled)."""
+    dense = simulate(unbounded_c1, check=False)
+    sparse = simulate(unbounded_c1, record_every=every, check=False)
+    assert sparse.t.size == dense.t[::every].size
+    for name in ("state", "command", "torque", "group", "obstacles"):
+        np.testing.assert_array_equal(
+            getattr(sparse, name), getattr(dense, name)[:, ::every], err_msg=name
+        )
+
+
 def test_divergence_only_in_the_bad_game(c1_short, unbounded_c1):
     """In a batch, one blown-up game does not disturb its neighbour."""
     good = c1_short(20.0)
@@ -284,6 +304,12 @@ def test_divergence_only_in_the_bad_game(c1_short, unbounded_c1):
     res = simulate([good, bad], check=False)
     assert res.status.tolist() == [0, 1]
     np.testing.assert_array_equal(res.state[0], simulate(good).state[0])
+    # the bad game's rows after its failure are NaN and group -1; the good game's are its own
+    k_fail = int(round(float(res.fail_time[1]) / good.simulation.dt))
+    for name in ("state", "command", "torque"):
+        arr = getattr(res, name)
+        assert np.all(np.isnan(arr[1, k_fail:])) and np.all(np.isfinite(arr[0])), name
+    assert np.all(res.group[1, k_fail:] == -1) and np.all(res.group[0] >= 0)
 
 
 # ---------------------------------------------------------------- validation

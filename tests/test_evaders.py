@@ -493,6 +493,15 @@ def test_moving_obstacle_minimum_distance_matches_geometry(moving_obstacle_run):
     assert math.isnan(res.contact_t[0, MIN_PO])
 
 
+def test_moving_obstacle_is_recorded_at_every_sample(moving_obstacle_run):
+    """``Result.obstacles`` of a moving obstacle is o_0 + v_o t at every recorded sample, and
+    a writable array of its own (only static obstacles are a one-row view)."""
+    sc, res = moving_obstacle_run
+    want = np.asarray(sc.obstacles[0].position)[None] + np.outer(res.t, sc.obstacles[0].velocity)
+    np.testing.assert_allclose(res.obstacles[0, :, 0], want, rtol=0, atol=1e-9)
+    assert res.obstacles.flags.writeable and res.obstacles.strides[1] != 0
+
+
 def test_esc_sees_the_current_obstacle_position(moving_obstacle_run):
     """Pursuer commands equal x_t_dot - k grad J with the obstacle at o_0 + v_o t (clipped)."""
     sc, res = moving_obstacle_run

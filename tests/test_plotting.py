@@ -4,6 +4,7 @@ limits that contain the robots, legend entries, reference lines, bands for many 
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import textwrap
@@ -315,6 +316,23 @@ def test_obstacle_labels_sit_under_their_disc_and_moving_ones_say_when(c1):
     assert "obstacle path" in labels
     ghosts = [a.get_text() for a in fig.axes[1].texts if a.get_text().endswith("closest approach")]
     assert ghosts and all(g.startswith("#") for g in ghosts)
+    plt.close(fig)
+
+
+def test_static_obstacles_of_a_failed_game_are_not_called_moving():
+    """A game that blew up has no states after its failure; its static obstacles still
+    stand where they were (they were taken for moving ones when recorded as NaN)."""
+    sc = mesc.shipped("C1")
+    sc = sc.replace(
+        robot=sc.robot.replace(speed_limit=math.inf, turn_rate_limit=math.inf),
+        simulation=sc.simulation.replace(duration=5.0),
+    )
+    res = mesc.simulate(sc, check=False)
+    assert res.status[0] == 1
+    fig = pl.plot_trajectories(res)
+    labels = _labels(fig)
+    assert any(lab.startswith("obstacle (radius") for lab in labels), labels
+    assert not any(lab.startswith("obstacle at t = 0") for lab in labels)
     plt.close(fig)
 
 

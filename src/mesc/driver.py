@@ -57,7 +57,9 @@ from .stages import (
     limit_commands,
     make_block,
     move_obstacles,
+    obstacles_move,
     record,
+    record_rest,
     sense,
     store_block,
     update_metrics,
@@ -159,8 +161,10 @@ def _run(G, idx, block, n_e, nz, tol_pe, tol_pp, rec, n_steps, full, euler, meas
         OBSERVE(S, W, G, n_p, n_e, zero)  # noqa: F821
         no_given = np.zeros(0, dtype=np.bool_)
         no_gu = np.zeros((0, 2, 0))
-        ADVANCE(S, W, G, rec, n_p, n_e, n_steps, n_steps, full, euler, measured, zero,  # noqa: F821
-                no_given, no_gu)  # fmt: skip
+        live = ADVANCE(S, W, G, rec, n_p, n_e, n_steps, n_steps, full, euler, measured,  # noqa: F821
+                       zero, no_given, no_gu)  # fmt: skip
+        if live == 0:  # every game failed before the end: the rows after it
+            record_rest(S, W, rec)
         store_block(S, W, n_e, final, mins, mins_t, contact_t, status, fail_robot, fail_t,
                     encircle_t, encircle_te, group_final)  # fmt: skip
 
@@ -266,14 +270,18 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
     bsz, n_r, n_p, n_e = batch.size, batch.n_robots, batch.n_pursuers, batch.n_evaders
     n_o = batch.n_obstacles
     n_rec = n_steps // record_every + 1 if record_every else 0
-    rb = bsz
+    G = games_of(batch)
+    # static obstacles are recorded once: one row, viewed over the time axis at the end
+    n_rec_o = n_rec if n_rec and n_o and obstacles_move(G, n_e) else min(n_rec, 1)
+    # unfilled: the record stage writes every row (NaN after a game's failure), so the
+    # memory is written once, not filled first (a 100 s game records 7 MB)
     rec = Record(
         int(record_every),
-        np.full((rb, n_rec, n_r, 6), np.nan),
-        np.full((rb, n_rec, n_r, 2), np.nan),
-        np.full((rb, n_rec, n_r, 2), np.nan),
-        np.full((rb, n_rec, n_p), -1, dtype=np.int64),
-        np.full((rb, n_rec, n_o, 2), np.nan),
+        np.empty((bsz, n_rec, n_r, 6)),
+        np.empty((bsz, n_rec, n_r, 2)),
+        np.empty((bsz, n_rec, n_r, 2)),
+        np.empty((bsz, n_rec, n_p), dtype=np.int64),
+        np.empty((bsz, n_rec_o, n_o, 2)),
     )
     out = {
         "final_state": np.zeros((bsz, n_r, 6)),
@@ -287,7 +295,6 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
         "encircle_t_evader": np.full((bsz, n_e), np.nan),
         "group_final": batch.target.copy(),
     }
-    G = games_of(batch)
     full = sim.model == "full"
     euler = sim.integrator == "euler"
     groups: dict = {}
@@ -311,7 +318,11 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
         rec.torque,
         rec.group,
     )
-    out["obstacles"] = rec.obstacles
+    out["obstacles"] = (
+        rec.obstacles
+        if n_rec_o == n_rec
+        else np.broadcast_to(rec.obstacles, (bsz, n_rec, n_o, 2))  # read-only, no copy
+    )
     return out
 
 

@@ -72,7 +72,10 @@ class Result:
     group_final : ndarray of int, shape (B, P)
         The allocation at the end of the run.
     obstacles : ndarray, shape (B, T, K, 2)
-        Obstacle centres at the recorded samples (m).
+        Obstacle centres at the recorded samples (m).  Where no obstacle of the batch
+        moves, a read-only view of their positions over the time axis (one row in memory,
+        ``np.broadcast_to``; ``np.array(result.obstacles)`` for a writable copy); moving
+        ones are NaN after a game's failure, like the states.
     """
 
     t: np.ndarray

@@ -223,6 +223,26 @@ def clip_speed(vx, vy, speed_limit):
 # ---------------------------------------------------------------- block construction
 
 
+@kernel
+def obstacle_still(G, b, m):
+    """Whether motion ``m`` of game ``b`` of ``G`` stays put: a schedule whose every segment
+    has zero velocity (a strategy's object is taken to move)."""
+    still = G.mkind[b, m] == 0
+    for s in range(G.sched_n[b, m]):
+        still &= (G.sched_v[b, m, s, 0] == 0.0) & (G.sched_v[b, m, s, 1] == 0.0)
+    return still
+
+
+@jit
+def obstacles_move(G, n_e):
+    """Whether some obstacle of some game of ``G`` moves (:func:`obstacle_still`)."""
+    for b in range(G.obs_pos.shape[0]):
+        for o in range(G.obs_pos.shape[1]):
+            if not obstacle_still(G, b, n_e + o):
+                return True
+    return False
+
+
 @jit
 def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
     """The block of the games ``idx`` (nl,) of ``G`` (:data:`Games`) at t = 0, before the
@@ -277,11 +297,7 @@ def make_block(G, idx, n_e, nz, tol_pe, tol_pp):
             reach = orad[o, ln] + body
             reach2[o, ln] = reach * reach
             c_po[ln] = max(c_po[ln], reach2[o, ln])
-            m = n_e + o
-            still = G.mkind[b, m] == 0
-            for s in range(G.sched_n[b, m]):
-                still &= (G.sched_v[b, m, s, 0] == 0.0) & (G.sched_v[b, m, s, 1] == 0.0)
-            moving[0] |= not still
+            moving[0] |= not obstacle_still(G, b, n_e + o)
     imp = np.zeros(N_FLAGS, dtype=np.bool_)
     block_flags(P, imp)
     depth = delay_depth(P)
@@ -701,16 +717,24 @@ def autopilot(S, W, full):
 
 @kernel
 def record(S, W, rec, k):
-    """Store sample ``k`` of the live lanes (state, command, torque, groups, obstacles)."""
+    """Store sample ``k`` of every lane (state, command, torque, groups, obstacles).
+
+    Every row of the recording is written here or by :func:`record_rest` (the arrays are
+    allocated unfilled): a lane whose game has failed records NaN and group -1.  Obstacles
+    are recorded at every sample where ``rec.obstacles`` has the time axis of the states
+    (some obstacle moves), else once, at ``k = 0`` (:func:`mesc.driver.run`).
+    """
     if rec.every <= 0 or k % rec.every != 0:
         return
     kk = k // rec.every
     n_r, nl = S.x.shape
     n_p = S.grp.shape[0]
+    timed = rec.obstacles.shape[1] == rec.state.shape[1]
     for ln in range(nl):
-        if not S.active[ln]:
-            continue
         b = W.idx[ln]
+        if not S.active[ln]:
+            record_gap(rec, b, kk, timed)
+            continue
         for r in range(n_r):
             rec.state[b, kk, r, 0] = S.x[r, ln]
             rec.state[b, kk, r, 1] = S.y[r, ln]
@@ -724,9 +748,42 @@ def record(S, W, rec, k):
             rec.torque[b, kk, r, 1] = S.tl[r, ln]
         for i in range(n_p):
             rec.group[b, kk, i] = S.grp[i, ln]
-        for o in range(S.ox.shape[0]):
-            rec.obstacles[b, kk, o, 0] = S.ox[o, ln]
-            rec.obstacles[b, kk, o, 1] = S.oy[o, ln]
+        if timed or kk == 0:
+            for o in range(S.ox.shape[0]):
+                rec.obstacles[b, kk, o, 0] = S.ox[o, ln]
+                rec.obstacles[b, kk, o, 1] = S.oy[o, ln]
+
+
+@kernel
+def record_gap(rec, b, kk, timed):
+    """Row ``kk`` of game ``b`` of the recording as a failed game's: NaN, group -1 (and the
+    obstacles NaN where they are recorded at every sample)."""
+    for r in range(rec.state.shape[2]):
+        for c in range(6):
+            rec.state[b, kk, r, c] = np.nan
+        for c in range(2):
+            rec.command[b, kk, r, c] = np.nan
+            rec.torque[b, kk, r, c] = np.nan
+    for i in range(rec.group.shape[2]):
+        rec.group[b, kk, i] = -1
+    if timed:
+        for o in range(rec.obstacles.shape[2]):
+            for c in range(2):
+                rec.obstacles[b, kk, o, c] = np.nan
+
+
+@jit
+def record_rest(S, W, rec):
+    """The rows of the recording after the block's last sample ``S.k[0]``, where every lane
+    failed before the end: as a failed game's (:func:`record_gap`)."""
+    # a function of its own, not a kernel: inlined into the prange loop of
+    # mesc.driver._run (numba 0.68), its stores were lost (tests/test_engine.py)
+    if rec.every <= 0:
+        return
+    timed = rec.obstacles.shape[1] == rec.state.shape[1]
+    for kk in range((S.k[0] + rec.every - 1) // rec.every, rec.state.shape[1]):
+        for ln in range(S.x.shape[1]):
+            record_gap(rec, W.idx[ln], kk, timed)
 
 
 @kernel
