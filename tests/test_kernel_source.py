@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from numba import njit
 
 import mesc
-from mesc._jit import kept
+from mesc._jit import kept, kernel, n_lanes, specialise
 
 SRC = Path(mesc.__file__).resolve().parent
 
@@ -83,3 +83,58 @@ def test_kept_is_the_identity_bit_for_bit_except_on_minus_zero(xs):
     b = np.concatenate([a, [-0.0]])
     assert np.array_equal(_plus(b, np.full_like(b, -0.0)).view(np.int64), b.view(np.int64))
     assert not np.signbit(_kept_all(np.array([-0.0]))[0])  # the caveat: -0.0 becomes +0.0
+
+
+#: A loop bound read off an array's lane axis, not from n_lanes().
+LANE_BOUND = re.compile(
+    r"\bln in range\([\w.]+\.shape\[1\]\)|\bnl\s*=\s*[\w.]+\.shape\[1\]|\bnl\s*=\s*S\.x\.shape\s*$"
+)
+
+#: Loops over lanes run once per block (when it is made), where the bound does not matter.
+ONCE_PER_BLOCK = {
+    ("imperfections.py", "for ln in range(P.shape[1]):"),
+    ("imperfections.py", "for ln in range(bx.shape[1]):"),
+}
+
+
+def test_kernels_read_the_lane_count_from_n_lanes():
+    """A block of one game runs its kernels compiled with the lane count known
+    (mesc.driver.compiled_single): a loop bound taken from an array's shape stays a loop."""
+    found = set()
+    for path in sorted(SRC.rglob("*.py")):
+        text = path.read_text()
+        if "@kernel" not in text:
+            continue
+        for line in text.splitlines():
+            if LANE_BOUND.search(line):
+                found.add((path.name, line.strip()))
+    assert found == ONCE_PER_BLOCK, "use range(n_lanes(S.x)) (mesc._jit.n_lanes)"
+    assert LANE_BOUND.search("        for ln in range(S.x.shape[1]):")
+    assert LANE_BOUND.search("    nl = S.x.shape[1]")
+    assert LANE_BOUND.search("    n_r, nl = S.x.shape")
+    assert not LANE_BOUND.search("    nl = n_lanes(S.x)")
+
+
+@kernel
+def _lanes_inner(a):
+    return n_lanes(a)
+
+
+@kernel
+def _lanes_outer(a):
+    return _lanes_inner(a) * 10
+
+
+def _lanes_template(a):
+    return OUTER(a)  # noqa: F821 - bound by specialise
+
+
+def test_specialise_with_lanes_binds_the_count_in_every_kernel_called():
+    """``lanes=1`` reaches n_lanes through a bound kernel and the kernel it calls; the
+    originals (and a copy without ``lanes``) still read the array."""
+    a = np.zeros((2, 5))
+    one = specialise(_lanes_template, "lanes_test_one", lanes=1, OUTER=_lanes_outer)
+    any_ = specialise(_lanes_template, "lanes_test_any", OUTER=_lanes_outer)
+    assert one(a) == 10
+    assert any_(a) == 50
+    assert _lanes_outer(a) == 50

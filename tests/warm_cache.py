@@ -16,7 +16,8 @@ import time
 
 
 def warm(kind: str) -> None:
-    """Compile the driver of ``kind``: a game run through :func:`mesc.driver.run`, and the
+    """Compile the drivers of ``kind``: a game and a batch run through
+    :func:`mesc.driver.run` (a block of one game has a driver of its own), and the
     environments' stepping (:class:`mesc.driver.Stepper`, the kind's baseline commands)."""
     from mesc.driver import Stepper
     from mesc.engine import simulate
@@ -26,7 +27,8 @@ def warm(kind: str) -> None:
 
     sc = scenario_c(1).replace(simulation=SimulationParams(duration=0.05))
     sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, options=None))
-    simulate(sc)
+    simulate(sc)  # a block of one game (mesc.driver.compiled_single)
+    simulate([sc, sc], block=2)  # blocks of any number of games
     st = Stepper(Batch.from_scenarios([sc]))
     st.advance(st.commands(), 1)
 

@@ -98,6 +98,60 @@ def kept(x):
     return x + 0.0
 
 
+#: Lanes of the blocks a kernel is compiled for: 0, any number (read off the arrays);
+#: :func:`specialise` with ``lanes`` binds it in a copy of :func:`n_lanes` (a constant, not a
+#: tuning knob: the loops over lanes of a block of one game then compile to straight code).
+LANES = 0
+
+
+@kernel
+def n_lanes(a):
+    """The lanes of a block, from one of its ``(rows, nl)`` arrays: ``a.shape[1]``, or the
+    constant the driver was compiled for (:func:`specialise` ``lanes``).
+
+    Every kernel's loop over lanes reads its bound here.  Unknown to the compiler, a loop of
+    one iteration still pays for the vector loop, its checks and its remainder: a C1 game
+    alone ran 4.4x slower than with the bound known (1.1 us a sample, 0.26 us)."""
+    return a.shape[1] if LANES == 0 else LANES
+
+
+def _kernel_names(code) -> set:
+    names = set(code.co_names)
+    for c in code.co_consts:
+        if isinstance(c, types.CodeType):
+            names |= _kernel_names(c)
+    return names
+
+
+def _is_kernel(value) -> bool:
+    return (
+        isinstance(value, numba.core.registry.CPUDispatcher)
+        and value.targetoptions.get("inline") == "always"
+    )
+
+
+def _fixed_lanes(func, lanes: int, memo: dict):
+    """A copy of the function or kernel ``func`` in which every kernel it calls, directly
+    or through others, is such a copy, and :func:`n_lanes` returns ``lanes``."""
+    key = id(func)
+    if key in memo:
+        return memo[key]
+    py = getattr(func, "py_func", func)
+    glb = dict(py.__globals__)
+    if py is n_lanes.py_func:
+        glb["LANES"] = lanes
+    copy = types.FunctionType(py.__code__, glb, py.__name__, py.__defaults__, py.__closure__)
+    copy.__qualname__ = f"{py.__qualname__}_lanes{lanes}"
+    copy.__module__ = py.__module__
+    copy.__doc__ = py.__doc__
+    out = kernel(copy) if _is_kernel(func) else copy
+    memo[key] = out  # before the callees: a kernel reached twice is copied once
+    for name in _kernel_names(py.__code__):
+        if _is_kernel(glb.get(name)):
+            glb[name] = _fixed_lanes(glb[name], lanes, memo)
+    return out
+
+
 #: Decorator for the batch entry point that runs blocks of games on several threads.
 jit_parallel = _cached({"parallel": True})
 
@@ -133,7 +187,7 @@ def file_hash(*funcs) -> str:
 
 def specialise(
     template, name: str, parallel: bool = False, inline: bool = False, loop: bool = False,
-    **bindings,
+    lanes: int = 0, **bindings,
 ):  # fmt: skip
     """Compile a copy of ``template`` with its free global names bound to ``bindings``.
 
@@ -151,6 +205,10 @@ def specialise(
         Compile as a :data:`kernel` (inlined into its callers).
     loop : bool
         Compile as a :data:`jit_loop` (no reference counting).
+    lanes : int
+        0: for blocks of any number of lanes.  Else only for blocks of exactly ``lanes``
+        (the caller's promise: :func:`n_lanes` returns it in the copy's kernels and in
+        every kernel bound or called, directly or not, which are copied for it).
     **bindings
         Global name -> kernel (or constant).
 
@@ -160,6 +218,11 @@ def specialise(
     """
     glb = dict(template.__globals__)
     glb.update(bindings)
+    if lanes:
+        memo: dict = {}
+        for key in _kernel_names(template.__code__) | set(bindings):
+            if _is_kernel(glb.get(key)):
+                glb[key] = _fixed_lanes(glb[key], lanes, memo)
     func = types.FunctionType(
         template.__code__, glb, name, template.__defaults__, template.__closure__
     )

@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 
 from . import _validate as v
-from ._jit import kernel
+from ._jit import kernel, n_lanes
 from .controllers import ControllerKind, register_controller
 from .params import field_rows
 from .stages import target_feedforward
@@ -76,7 +76,7 @@ def intercept_time(rx, ry, vx, vy, speed):
 def apollonius_stage(S, W, n_p, n_e, k, t, full, measured):
     """The controller stage of ``apollonius`` (contract in :mod:`mesc.controllers`)."""
     for i in range(n_p):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             ti = n_p + S.grp[i, ln]
             vtx, vty = target_feedforward(S, W, i, ln, measured, full)
             speed = W.KP[KROW.speed, ln]

@@ -18,7 +18,8 @@ block; the sensing stage has filled ``W.dpp``/``W.dppd`` (pursuer pairs), ``W.dp
 ``W.pseen``; the evaders' commands of this sample are in the rows ``n_p..`` of ``S.ux``,
 ``S.uy``.  The stage writes rows ``0..n_p-1`` of ``S.ux``, ``S.uy`` (m/s, earth frame, before
 the speed limit, which the driver applies to every command), for every lane ``ln`` of
-``range(S.x.shape[1])``, reading the shared parameters ``W.P[ROW.<name>, ln]``
+``range(n_lanes(S.x))`` (:func:`mesc._jit.n_lanes`: ``S.x.shape[1]`` works too, but a
+block of one game then runs the stage's loops as for any number of lanes), reading the shared parameters ``W.P[ROW.<name>, ln]``
 (:data:`mesc.params.ROW`) and its own ``W.KP[<its rows>.<name>, ln]``
 (:func:`mesc.params.field_rows`).  ``k``, ``t``: the sample and its time (s); ``full``: the
 full robot model; ``measured``: ``target_velocity = "measured"``

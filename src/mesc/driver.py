@@ -31,7 +31,7 @@ import numpy as np
 from numba import prange
 
 from . import stages as stg
-from ._jit import file_hash, jit, kernel, specialise
+from ._jit import file_hash, jit, kernel, n_lanes, specialise
 from .controllers import get_controller
 from .errors import ParameterError
 from .esc import esc_gradient
@@ -174,7 +174,7 @@ def _give(S, given, gu, r0, r1):
     """``S.ux, S.uy = gu`` in the rows ``r0..r1-1`` flagged in ``given``."""
     for r in range(r0, r1):
         if given[r]:
-            for ln in range(S.x.shape[1]):
+            for ln in range(n_lanes(S.x)):
                 S.ux[r, ln] = gu[r, 0, ln]
                 S.uy[r, ln] = gu[r, 1, ln]
 
@@ -188,7 +188,7 @@ def _commands(S, W, G, n_p, n_e, full, measured, raw):
     n_r = S.x.shape[0]
     evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
     for e in range(n_e):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             raw[e, 0, ln] = S.ux[n_p + e, ln]
             raw[e, 1, ln] = S.uy[n_p + e, ln]
     limit_commands(S, W, n_p, n_r)
@@ -232,6 +232,33 @@ def compiled(kind: str):
         commands = specialise(_commands, f"commands_{tag}", MOTION=motion, CONTROLLER=spec.stage)
         _compiled[key] = (observe, advance, run_, commands)
     return _compiled[key]
+
+
+_compiled_single: dict = {}
+
+
+def compiled_single(kind: str):
+    """The batch entry point of a controller kind for blocks of one game (``run``, as in
+    :func:`compiled`): its loop compiled with the lane count known (``specialise`` with
+    ``lanes=1``: the same kernels, each loop over lanes straight code), for single games
+    and batches run a game per block.  The same arithmetic in the same order: the same bits
+    as a lane of any block (tested).  Compiled on first use, cached on disk."""
+    spec = get_controller(kind)
+    motion = motion_dispatch()
+    key = (spec.stage, motion)
+    if key not in _compiled_single:
+        observe = compiled(kind)[0]
+        stage_name = getattr(spec.stage, "__name__", "stage")
+        tag = f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
+        observe_inline = specialise(_observe, f"observe_in_{tag}", inline=True, MOTION=motion)
+        advance = specialise(
+            _advance, f"advance1_{tag}", loop=True, lanes=1, MOTION=motion,
+            CONTROLLER=spec.stage, OBSERVE=observe_inline,
+        )  # fmt: skip
+        _compiled_single[key] = specialise(
+            _run, f"run1_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance
+        )
+    return _compiled_single[key]
 
 
 def _motion_kernels():
@@ -302,10 +329,12 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
         groups.setdefault((batch.kinds[b], bool(batch.measured[b])), []).append(b)
     for (kind, measured), members in groups.items():
         spec = get_controller(kind)
-        run_ = compiled(kind)[2]
         idx = np.asarray(members, dtype=np.int64)
+        lanes = block or block_size(len(idx))
+        # a block of one game: the loop compiled for exactly one lane
+        run_ = compiled_single(kind) if lanes == 1 else compiled(kind)[2]
         run_(
-            G, idx, block or block_size(len(idx)), n_e, spec.state_size, float(tol[0]),
+            G, idx, lanes, n_e, spec.state_size, float(tol[0]),
             float(tol[1]), rec, n_steps, full, euler, measured, out["final_state"],
             out["minima"], out["minima_t"], out["contact_t"], out["status"], out["fail_robot"],
             out["fail_time"], out["encircle_t"], out["encircle_t_evader"], out["group_final"],

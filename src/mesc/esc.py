@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import kernel, n_lanes
 from .controllers import ControllerKind, register_controller
 from .params import ROW, EscParams
 from .stages import clip_speed, target_feedforward
@@ -56,7 +56,7 @@ def esc_gradient(S, W, n_p, n_e):
     ``r_obs`` (``K_ik^obs``) enter ``K_ao (x^i - x^k) g_ar^ik``.  With one evader this is
     eq. (30)-(31) exactly.  Terms are added in index order: pairs, then obstacles.
     """
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     n_o = S.ox.shape[0]
     P = W.P
     sparse = n_o <= 63
@@ -135,7 +135,7 @@ def mesc_stage(S, W, n_p, n_e, k, t, full, measured):
     target's feed-forward."""
     esc_gradient(S, W, n_p, n_e)
     for i in range(n_p):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             vtx, vty = target_feedforward(S, W, i, ln, measured, full, n_e)
             S.ux[i, ln], S.uy[i, ln] = esc_law(W.gx[i, ln], W.gy[i, ln], vtx, vty, W.P[ROW.k, ln])
 

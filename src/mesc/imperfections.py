@@ -65,7 +65,7 @@ import numpy as np
 from numba.core import types
 from numba.extending import intrinsic
 
-from ._jit import kernel
+from ._jit import kernel, n_lanes
 from ._trig import sincos
 from .params import ROW
 from .robot import earth_velocity
@@ -244,7 +244,7 @@ def stream_keys(P, n_obj):
     """The keys (:func:`stream_key`) of every stream, object and lane of a block:
     (streams, objects, lanes) from the parameter columns ``P`` (objects: the robots, then
     the obstacles)."""
-    nl = P.shape[1]
+    nl = n_lanes(P)
     keys = np.empty((N_STREAMS, n_obj, nl), dtype=np.uint64)
     for st in range(N_STREAMS):
         for j in range(n_obj):
@@ -287,7 +287,7 @@ def _measure_rows(S, W, X, Y, SX, SY, j0, robots, k, kd_all):
     the delay (samples) of every lane, or -1 where the lanes' delays differ."""
     P = W.P
     imp = W.imp
-    nl = X.shape[1]
+    nl = n_lanes(X)
     depth = S.bufx.shape[0]
     slot = k % depth
     for r in range(X.shape[0]):
@@ -348,7 +348,7 @@ def measure(S, W, n_p, n_e, k, full, measured):
     the measured velocity, :func:`mesc.stages.target_feedforward`) when the velocity is
     measured, else ``measured`` (1: the evader's velocity, 0: its command).
     """
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     n_r = S.x.shape[0]
     if W.imp[FLAG_POSITION]:
         kd_all = np.int64(W.P[ROW.delay_samples, 0])
@@ -411,11 +411,11 @@ def unmeasure(S, W):
     if not W.imp[FLAG_POSITION]:
         return
     for r in range(S.x.shape[0]):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             S.x[r, ln] = W.sx[r, ln]
             S.y[r, ln] = W.sy[r, ln]
     for o in range(S.ox.shape[0]):
-        for ln in range(S.ox.shape[1]):
+        for ln in range(n_lanes(S.ox)):
             S.ox[o, ln] = W.sox[o, ln]
             S.oy[o, ln] = W.soy[o, ln]
 
@@ -434,7 +434,7 @@ def actuate(S, W, k):
     if not W.imp[FLAG_ACTUATION]:
         return
     P = W.P
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     for r in range(S.x.shape[0]):
         if W.imp[FLAG_TORQUE_NOISE]:
             for ln in range(nl):
@@ -470,7 +470,7 @@ def disturb(S, W, k):
         return
     P = W.P
     for r in range(S.x.shape[0]):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             sig = P[ROW.force_noise, ln]
             on = sig > 0.0
             kg = k - W.k0[ln]
@@ -508,7 +508,7 @@ def limit_wheels(S, W, full):
     P = W.P
     # both models computed and selected (a test of ``full`` in the loop keeps it scalar)
     for r in range(S.x.shape[0]):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             lim = P[ROW.wheel_speed_limit, ln]
             s, c = sincos(W.n2[r, ln])
             n3 = W.n3[r, ln]

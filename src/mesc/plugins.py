@@ -64,7 +64,7 @@ from typing import Any
 import numpy as np
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from ._jit import file_hash, kernel, specialise
+from ._jit import file_hash, kernel, n_lanes, specialise
 from .errors import ParameterError
 from .params import ROW, field_rows
 from .robot import earth_velocity
@@ -217,7 +217,7 @@ def _pairwise_stage(S, W, n_p, n_e, k, t, full, measured):
     :func:`mesc.esc.esc_gradient`, with the plug-in's terms in place of eq. (30)-(31)),
     summed in the pursuers' command rows of ``S.ux``, ``S.uy`` (the evaders' rows, which
     the feed-forward reads, are not written)."""
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     n_o = S.ox.shape[0]
     P = W.P
     for i in range(n_p):

@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import _validate as v
-from ._jit import kernel
+from ._jit import kernel, n_lanes
 from .controllers import ControllerKind, register_controller
 from .params import field_rows
 from .stages import target_feedforward
@@ -47,7 +47,7 @@ KROW = field_rows(PurePursuitParams)
 def pure_pursuit_stage(S, W, n_p, n_e, k, t, full, measured):
     """The controller stage of ``pure_pursuit`` (contract in :mod:`mesc.controllers`)."""
     for i in range(n_p):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             ti = n_p + S.grp[i, ln]
             vtx, vty = target_feedforward(S, W, i, ln, measured, full)
             gain = W.KP[KROW.k_pp, ln]

@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass
 
 from . import _validate as v
-from ._jit import kernel
+from ._jit import kernel, n_lanes
 from .controllers import ControllerKind, register_controller
 from .esc import attraction_repulsion
 from .params import ROW, field_rows
@@ -211,7 +211,7 @@ def robust_command(S, W, i, ln, vtx, vty):
 def robust_stage(S, W, n_p, n_e, k, t, full, measured):
     """The controller stage of the kind ``robust`` (contract in :mod:`mesc.controllers`)."""
     for i in range(n_p):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             vtx, vty = target_feedforward(S, W, i, ln, measured, full)
             S.ux[i, ln], S.uy[i, ln] = robust_command(S, W, i, ln, vtx, vty)
 

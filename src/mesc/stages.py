@@ -54,7 +54,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from ._jit import jit, kept, kernel
+from ._jit import jit, kept, kernel, n_lanes
 from ._trig import sincos
 from .allocation import allocate_balanced, workspace
 from .autopilot import autopilot_torque_cs
@@ -385,7 +385,7 @@ def store_block(S, W, n_e, final, mins, mins_t, contact_t, status, fail_robot, f
 @kernel
 def allocate(S, W, n_p, n_e, t):
     """Balanced allocation (:mod:`mesc.allocation`) in the lanes whose rule asks for it now."""
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     n_r = S.x.shape[0]
     for ln in range(nl):
         if W.P[ROW.alloc_balanced, ln] > 0.5 and t >= S.next_alloc[ln] - 1e-9 * W.P[ROW.dt, ln]:
@@ -408,7 +408,7 @@ def move_obstacles(S, W, G, MOTION, n_p, n_e, k, t):
     """
     if not W.moving[0] and k > 0:
         return
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     n_o = S.ox.shape[0]
     dt = W.P[ROW.dt, 0]
     for o in range(n_o):
@@ -452,7 +452,7 @@ def sense(S, W, n_p, n_e):
     pursuer-evader distances (all, and to the own target), the nearest obstacle and the
     bit mask of the obstacles within ``r_obs``.
     """
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     n_o = S.ox.shape[0]
     P = W.P
     for i in range(n_p):
@@ -524,7 +524,7 @@ def update_metrics(S, W, n_p, n_e, t):
     within tolerance of ``delta_ij``; the game is encircled when every evader that is
     chased is (docs/interpretation.md section 8).
     """
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     n_o = S.ox.shape[0]
     acc = W.acc
     for ln in range(nl):
@@ -621,7 +621,7 @@ def evader_commands(S, W, G, MOTION, n_p, n_e, t):
     follows), or ``-inf`` when some evader follows a strategy (recomputed at every sample).
     Until then a sample with ``t + 1e-9 T`` below it gives the same commands, bit for bit.
     """
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     dt = W.P[ROW.dt, 0]
     until = math.inf
     for e in range(n_e):
@@ -669,7 +669,7 @@ def target_feedforward(S, W, i, ln, measured, full, n_e=2):
 @kernel
 def limit_commands(S, W, r0, r1):
     """The speed limit on the commands of robots ``r0..r1-1`` (:func:`mesc.esc.clip_speed`)."""
-    nl = S.x.shape[1]
+    nl = n_lanes(S.x)
     for r in range(r0, r1):
         over = False
         for ln in range(nl):
@@ -689,7 +689,7 @@ def limit_commands(S, W, r0, r1):
 def autopilot(S, W, full):
     """Every robot's autopilot torques for its held command, eq. (12)-(20) and (9)
     (:func:`mesc.autopilot.autopilot_torque_cs`), and the generalised force of eq. (5)."""
-    n_r, nl = S.x.shape
+    n_r, nl = S.x.shape[0], n_lanes(S.x)
     P = W.P
     for r in range(n_r):
         for ln in range(nl):
@@ -727,7 +727,7 @@ def record(S, W, rec, k):
     if rec.every <= 0 or k % rec.every != 0:
         return
     kk = k // rec.every
-    n_r, nl = S.x.shape
+    n_r, nl = S.x.shape[0], n_lanes(S.x)
     n_p = S.grp.shape[0]
     timed = rec.obstacles.shape[1] == rec.state.shape[1]
     for ln in range(nl):
@@ -782,7 +782,7 @@ def record_rest(S, W, rec):
         return
     timed = rec.obstacles.shape[1] == rec.state.shape[1]
     for kk in range((S.k[0] + rec.every - 1) // rec.every, rec.state.shape[1]):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             record_gap(rec, W.idx[ln], kk, timed)
 
 
@@ -810,7 +810,7 @@ def integrate(S, W, full, euler):
     explicit Euler for comparisons.  A random force (:func:`mesc.imperfections.disturb`)
     adds its generalised force to the wheels' (eq. 5), held over the sample like them.
     """
-    n_r, nl = S.x.shape
+    n_r, nl = S.x.shape[0], n_lanes(S.x)
     P = W.P
     dt = P[ROW.dt, 0]
     dist = W.imp[FLAG_DISTURBANCE]
@@ -874,7 +874,7 @@ def integrate(S, W, full, euler):
 def _copy(new, old):
     """``old[:, :] = new`` (loops: the drivers are compiled without reference counting)."""
     for r in range(new.shape[0]):
-        for ln in range(new.shape[1]):
+        for ln in range(n_lanes(new)):
             old[r, ln] = new[r, ln]
 
 
@@ -885,7 +885,7 @@ def _commit(new, old, active, all_live):
         _copy(new, old)
         return
     for r in range(new.shape[0]):
-        for ln in range(new.shape[1]):
+        for ln in range(n_lanes(new)):
             old[r, ln] = new[r, ln] if active[ln] else old[r, ln]
 
 
@@ -899,7 +899,7 @@ def check_commit(S, W, full, k):
     ``k`` was not finite (a controller or evader strategy gave it: reported at ``k T``),
     else 1.  Returns the number of live lanes.
     """
-    n_r, nl = S.x.shape
+    n_r, nl = S.x.shape[0], n_lanes(S.x)
     P = W.P
     dt = P[ROW.dt, 0]
     div2 = P[ROW.divergence_speed, 0] * P[ROW.divergence_speed, 0]

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as v
-from ._jit import kernel
+from ._jit import kernel, n_lanes
 from .controllers import ControllerKind, register_controller
 from .params import ROW, field_rows
 from .stages import target_feedforward
@@ -174,7 +174,7 @@ def true_esc_stage(S, W, n_p, n_e, k, t, full, measured):
     z = S.z
     first = k == 0
     for i in range(n_p):
-        for ln in range(S.x.shape[1]):
+        for ln in range(n_lanes(S.x)):
             vtx, vty = target_feedforward(S, W, i, ln, measured, full)
             j_val = measured_potential(S, W, i, ln)
             if first:

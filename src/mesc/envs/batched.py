@@ -38,7 +38,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, n_lanes
 from ..driver import Stepper, compiled, games_of
 from ..errors import ParameterError
 from ..imperfections import FLAG_POSITION, FLAG_VELOCITY, measure, unmeasure
@@ -578,7 +578,7 @@ def _start_sensors(S, W, n_p, full):
     where the controller feeds forward the evader's command, the start velocity stands
     in for the command before the start), the holds the first measurement without its
     noise (overwritten at the game's first sample, which never drops out)."""
-    depth, n_r, nl = S.bufx.shape[0], S.x.shape[0], S.x.shape[1]
+    depth, n_r, nl = S.bufx.shape[0], S.x.shape[0], n_lanes(S.x)
     for ln in range(nl):
         for j in range(S.hx.shape[0]):
             px = S.x[j, ln] if j < n_r else S.ox[j - n_r, ln]

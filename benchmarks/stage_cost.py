@@ -1,0 +1,107 @@
+"""Rough cost of each stage of a single game: the driver loop compiled with one stage left out.
+
+Run: ``.venv/bin/python benchmarks/stage_cost.py [STAGE ...]`` (default: every stage
+below).  Times the compiled loop ``mesc.driver._advance`` on a block of one game (C1,
+100 s, nothing recorded), best of 15, first as built and then with each named stage bound
+to a kernel that does nothing (``mesc._jit.specialise``).  Every variant is a compile of
+its own (minutes each, cached afterwards).
+
+The difference is only an estimate of a stage's cost: without a stage the game plays
+differently (without the controller the pursuers stand still), so the other stages see
+other states.  Stages: ``controller`` (the kind's stage), ``observe`` (allocation,
+obstacles, sensing, metrics), ``allocation``, ``metrics``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+import mesc
+from mesc import driver, stages
+from mesc._jit import kernel, specialise
+from mesc.controllers import get_controller
+from mesc.evaders import motion_dispatch
+from mesc.world import Batch
+
+
+@kernel
+def _no_controller(S, W, n_p, n_e, k, t, full, fm):
+    pass
+
+
+@kernel
+def _no_observe(S, W, G, n_p, n_e, k):
+    pass
+
+
+@kernel
+def _no_observe_part(S, W, n_p, n_e, t):
+    pass
+
+
+STAGES = ("controller", "observe", "allocation", "metrics")
+
+
+def _loop(stage: str | None, kind: str):
+    """The compiled driver loop of ``kind`` with ``stage`` left out (None: as built)."""
+    if stage is None:
+        return driver.compiled(kind)[1]
+    motion = motion_dispatch()
+    parts = {
+        "allocation": {"allocate": _no_observe_part},
+        "metrics": {"update_metrics": _no_observe_part},
+    }
+    observe = specialise(
+        driver._observe, f"observe_in_cost_{stage}", inline=True, MOTION=motion,
+        **parts.get(stage, {}),
+    )  # fmt: skip
+    bind = {"MOTION": motion, "CONTROLLER": get_controller(kind).stage, "OBSERVE": observe}
+    if stage == "controller":
+        bind["CONTROLLER"] = _no_controller
+    elif stage == "observe":
+        bind["OBSERVE"] = _no_observe
+    return specialise(driver._advance, f"advance_cost_{stage}", loop=True, **bind)
+
+
+def main(names: list[str]) -> None:
+    sc = mesc.shipped("C1")
+    sc = sc.replace(simulation=sc.simulation.replace(duration=100.0))
+    batch = Batch.from_scenarios([sc])
+    G = driver.games_of(batch)
+    kind = batch.kinds[0]
+    spec = get_controller(kind)
+    observe = driver.compiled(kind)[0]
+    n_p, n_e = batch.n_pursuers, batch.n_evaders
+    n_steps = batch.simulation.n_steps
+    rec = stages.Record(
+        0, np.zeros((0, 0, 1, 6)), np.zeros((0, 0, 1, 2)), np.zeros((0, 0, 1, 2)),
+        np.zeros((0, 0, 1), dtype=np.int64), np.zeros((0, 0, 1, 2)),
+    )  # fmt: skip
+    zero = np.int64(0)
+    no_given, no_gu = np.zeros(0, dtype=np.bool_), np.zeros((0, 2, 0))
+
+    def once(advance) -> float:
+        S, W = stages.make_block(G, np.arange(1), n_e, spec.state_size, 1.0, 0.25)
+        observe(S, W, G, n_p, n_e, zero)
+        t0 = time.perf_counter()
+        advance(S, W, G, rec, n_p, n_e, n_steps, n_steps, True, False,
+                bool(batch.measured[0]), zero, no_given, no_gu)  # fmt: skip
+        return time.perf_counter() - t0
+
+    loops = {None: _loop(None, kind)} | {name: _loop(name, kind) for name in names}
+    for advance in loops.values():
+        once(advance)  # compile or load
+    base = min(once(loops[None]) for _ in range(15))
+    print(f"C1 100 s, one game, {n_steps} samples: {base * 1e3:.2f} ms as built")
+    for name in names:
+        t = min(once(loops[name]) for _ in range(15))
+        print(
+            f"  without {name:10s} {t * 1e3:6.2f} ms: about {(base - t) / n_steps * 1e9:.0f} ns a sample"
+        )
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:] or list(STAGES))
