@@ -275,7 +275,7 @@ def test_compile_note_when_the_cache_is_cold(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(runner, "kernels_cold", lambda kinds=(): True)
     assert cli.main(["run", str(scen), "--out", str(tmp_path / "b")]) == 0
     err = capsys.readouterr().err
-    assert "compiling kernels (first run of this mesc, about a minute" in err
+    assert "compiling kernels (first run of this mesc, a few minutes" in err
 
 
 def test_an_error_while_cleaning_up_after_ctrl_c_is_the_interruption(tmp_path, monkeypatch, capsys):

@@ -108,7 +108,7 @@ def compile_note(say: Callable[[str], None] | None, kinds: tuple[str, ...] = ("m
     """Say that the kernels are being compiled, if the cache of the driver of ``kinds`` is
     cold."""
     if say is not None and kernels_cold(kinds):
-        say("compiling kernels (first run of this mesc, about a minute; cached afterwards)...")
+        say("compiling kernels (first run of this mesc, a few minutes; cached afterwards)...")
 
 
 def _metrics(result: Result, sc: Scenario) -> dict:

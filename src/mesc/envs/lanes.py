@@ -40,7 +40,7 @@ def announce_compile(kind: str) -> None:
     if not cached and not advance.overloads:
         print(
             f"mesc.envs: compiling the simulation driver for controller kind {kind!r} "
-            "(about a minute on first use; cached on disk afterwards)",
+            "(a few minutes on first use; cached on disk afterwards)",
             file=sys.stderr,
             flush=True,
         )
