@@ -2,9 +2,10 @@
 
 Run: ``.venv/bin/python benchmarks/stage_cost.py [STAGE ...]`` (default: every stage
 below).  Times the compiled loop ``mesc.driver._advance`` on a block of one game (C1,
-100 s, nothing recorded), best of 15, first as built and then with each named stage bound
-to a kernel that does nothing (``mesc._jit.specialise``).  Every variant is a compile of
-its own (minutes each, cached afterwards).
+100 s, nothing recorded), compiled for one lane as a game alone runs it
+(``mesc.driver.compiled_single``), best of 15, first as built and then with each named
+stage bound to a kernel that does nothing (``mesc.driver.advance_loop``).  Every variant
+is a compile of its own (minutes each, cached afterwards).
 
 The difference is only an estimate of a stage's cost: without a stage the game plays
 differently (without the controller the pursuers stand still), so the other stages see
@@ -21,9 +22,8 @@ import numpy as np
 
 import mesc
 from mesc import driver, stages
-from mesc._jit import kernel, specialise
+from mesc._jit import kernel
 from mesc.controllers import get_controller
-from mesc.evaders import motion_dispatch
 from mesc.world import Batch
 
 
@@ -48,22 +48,15 @@ STAGES = ("controller", "observe", "allocation", "metrics")
 def _loop(stage: str | None, kind: str):
     """The compiled driver loop of ``kind`` with ``stage`` left out (None: as built)."""
     if stage is None:
-        return driver.compiled(kind)[1]
-    motion = motion_dispatch()
+        return driver.compiled_single(kind)[0]
     parts = {
         "allocation": {"allocate": _no_observe_part},
         "metrics": {"update_metrics": _no_observe_part},
-    }
-    observe = specialise(
-        driver._observe, f"observe_in_cost_{stage}", inline=True, MOTION=motion,
-        **parts.get(stage, {}),
-    )  # fmt: skip
-    bind = {"MOTION": motion, "CONTROLLER": get_controller(kind).stage, "OBSERVE": observe}
-    if stage == "controller":
-        bind["CONTROLLER"] = _no_controller
-    elif stage == "observe":
-        bind["OBSERVE"] = _no_observe
-    return specialise(driver._advance, f"advance_cost_{stage}", loop=True, **bind)
+    }.get(stage, {})
+    bind = {"controller": {"CONTROLLER": _no_controller}, "observe": {"OBSERVE": _no_observe}}
+    return driver.advance_loop(
+        kind, f"advance1_cost_{stage}", lanes=1, observe_parts=parts, **bind.get(stage, {})
+    )
 
 
 def main(names: list[str]) -> None:

@@ -255,3 +255,22 @@ def test_signal_while_a_worker_starts_leaves_no_traceback_and_no_worker(sig, tmp
     assert err.strip().splitlines()[-1].startswith(f"mesc: interrupted ({sig})"), err
     assert _wait_gone(workers, 10.0) == set(), "a worker outlived the sweep"
     assert _leftovers(tmp_path) == []
+
+
+def test_ctrl_c_while_a_worker_is_sending_a_result_exits_cleanly(tmp_path):
+    """A worker killed between a result's header and its body (results over 16 KiB are two
+    writes) left the pool's manager thread reading for ever, since the parent holds the
+    pipe's write end too: the exit then waited 10 s and skipped multiprocessing's clean-up,
+    and the resource tracker's leaked-semaphore warning was the last line on stderr (the
+    failed CI run of stop 25).  The pool now closes that end once its workers are gone."""
+    script = Path(__file__).with_name("stalled_worker.py")
+    proc = subprocess.Popen(
+        [sys.executable, str(script)], cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    assert proc.stdout is not None
+    assert proc.stdout.readline().strip() == "stalled"
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, out + err
+    assert "leaked" not in err and "Traceback" not in err, err

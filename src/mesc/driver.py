@@ -215,19 +215,10 @@ def compiled(kind: str):
 
     Compiled once per (stage, registry) and cached on disk under a name that carries the
     hash of the stage's source file (a plug-in's edited stage is recompiled)."""
-    spec = get_controller(kind)
-    motion = motion_dispatch()
-    key = (spec.stage, motion)
+    spec, motion, key, tag = _parts(kind)
     if key not in _compiled:
-        stage_name = getattr(spec.stage, "__name__", "stage")
-        tag = f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
         observe = specialise(_observe, f"observe_{tag}", loop=True, MOTION=motion)
-        # inlined into the loop: a call per sample would pass every array of the block
-        observe_inline = specialise(_observe, f"observe_in_{tag}", inline=True, MOTION=motion)
-        advance = specialise(
-            _advance, f"advance_{tag}", loop=True, MOTION=motion, CONTROLLER=spec.stage,
-            OBSERVE=observe_inline,
-        )  # fmt: skip
+        advance = advance_loop(kind, "advance")
         run_ = specialise(_run, f"run_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
         commands = specialise(_commands, f"commands_{tag}", MOTION=motion, CONTROLLER=spec.stage)
         _compiled[key] = (observe, advance, run_, commands)
@@ -238,27 +229,48 @@ _compiled_single: dict = {}
 
 
 def compiled_single(kind: str):
-    """The batch entry point of a controller kind for blocks of one game (``run``, as in
-    :func:`compiled`): its loop compiled with the lane count known (``specialise`` with
-    ``lanes=1``: the same kernels, each loop over lanes straight code), for single games
-    and batches run a game per block.  The same arithmetic in the same order: the same bits
-    as a lane of any block (tested).  Compiled on first use, cached on disk."""
-    spec = get_controller(kind)
-    motion = motion_dispatch()
-    key = (spec.stage, motion)
+    """The driver functions of a controller kind for blocks of one game: ``(advance,
+    run)``, as in :func:`compiled`, the loop compiled with the lane count known
+    (``specialise`` with ``lanes=1``: the same kernels, each loop over lanes straight code),
+    for single games, batches run a game per block and a :class:`Stepper` of one game.  The
+    same arithmetic in the same order: the same bits as a lane of any block (tested).
+    Compiled on first use, cached on disk."""
+    _, _, key, tag = _parts(kind)
     if key not in _compiled_single:
         observe = compiled(kind)[0]
-        stage_name = getattr(spec.stage, "__name__", "stage")
-        tag = f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
-        observe_inline = specialise(_observe, f"observe_in_{tag}", inline=True, MOTION=motion)
-        advance = specialise(
-            _advance, f"advance1_{tag}", loop=True, lanes=1, MOTION=motion,
-            CONTROLLER=spec.stage, OBSERVE=observe_inline,
-        )  # fmt: skip
-        _compiled_single[key] = specialise(
-            _run, f"run1_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance
-        )
+        advance = advance_loop(kind, "advance1", lanes=1)
+        run_ = specialise(_run, f"run1_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
+        _compiled_single[key] = (advance, run_)
     return _compiled_single[key]
+
+
+def advance_loop(
+    kind: str, name: str, *, lanes: int = 0, observe_parts: dict | None = None, **bindings
+):
+    """The driver loop (``_advance``) of a controller kind, compiled as ``{name}_{tag}``.
+
+    The kind's stage, the motion dispatch and the observe stage (inlined: a call per
+    sample would pass every array of the block) are bound; ``lanes`` as in
+    :func:`mesc._jit.specialise`.  ``observe_parts`` rebind names of the observe stage
+    (``allocate``, ``update_metrics``) and ``bindings`` those of the loop (``CONTROLLER``,
+    ``OBSERVE``): ``benchmarks/stage_cost.py`` leaves a stage out that way."""
+    spec, motion, _, tag = _parts(kind)
+    parts = dict(observe_parts or {})
+    inline_name = f"observe_in_{name}_{tag}" if parts else f"observe_in_{tag}"
+    observe = specialise(_observe, inline_name, inline=True, MOTION=motion, **parts)
+    bind = {"MOTION": motion, "CONTROLLER": spec.stage, "OBSERVE": observe, **bindings}
+    return specialise(_advance, f"{name}_{tag}", loop=True, lanes=lanes, **bind)
+
+
+def _parts(kind: str):
+    """``(spec, motion, key, tag)`` of a kind: its registration, the motion dispatch, the
+    key of the compiled drivers and the tag their cached names carry (the hashes of the
+    stage's source file and of the motion kernels')."""
+    spec = get_controller(kind)
+    motion = motion_dispatch()
+    stage_name = getattr(spec.stage, "__name__", "stage")
+    tag = f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
+    return spec, motion, (spec.stage, motion), tag
 
 
 def _motion_kernels():
@@ -332,7 +344,7 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
         idx = np.asarray(members, dtype=np.int64)
         lanes = block or block_size(len(idx))
         # a block of one game: the loop compiled for exactly one lane
-        run_ = compiled_single(kind) if lanes == 1 else compiled(kind)[2]
+        run_ = compiled_single(kind)[1] if lanes == 1 else compiled(kind)[2]
         run_(
             G, idx, lanes, n_e, spec.state_size, float(tol[0]),
             float(tol[1]), rec, n_steps, full, euler, measured, out["final_state"],
@@ -400,6 +412,8 @@ class Stepper:
         self._no_gu = np.zeros((0, 2, 0))
         self.tol = (float(tol[0]), float(tol[1]))
         self._observe, self._advance, _, self._commands = compiled(kind)
+        if batch.size == 1:  # one game: its loop compiled for one lane (the same bits)
+            self._advance = compiled_single(kind)[0]
         self._rec = Record(
             0, np.zeros((0, 0, 1, 6)), np.zeros((0, 0, 1, 2)), np.zeros((0, 0, 1, 2)),
             np.zeros((0, 0, 1), dtype=np.int64), np.zeros((0, 0, 1, 2)),

@@ -729,7 +729,7 @@ def record(S, W, rec, k):
     kk = k // rec.every
     n_r, nl = S.x.shape[0], n_lanes(S.x)
     n_p = S.grp.shape[0]
-    timed = rec.obstacles.shape[1] == rec.state.shape[1]
+    timed = obstacles_timed(rec)
     for ln in range(nl):
         b = W.idx[ln]
         if not S.active[ln]:
@@ -752,6 +752,13 @@ def record(S, W, rec, k):
             for o in range(S.ox.shape[0]):
                 rec.obstacles[b, kk, o, 0] = S.ox[o, ln]
                 rec.obstacles[b, kk, o, 1] = S.oy[o, ln]
+
+
+@kernel
+def obstacles_timed(rec):
+    """Whether ``rec`` records the obstacles at every sample (some obstacle moves), not
+    once (:func:`mesc.driver.run`)."""
+    return rec.obstacles.shape[1] == rec.state.shape[1]
 
 
 @kernel
@@ -780,7 +787,7 @@ def record_rest(S, W, rec):
     # mesc.driver._run (numba 0.68), its stores were lost (tests/test_engine.py)
     if rec.every <= 0:
         return
-    timed = rec.obstacles.shape[1] == rec.state.shape[1]
+    timed = obstacles_timed(rec)
     for kk in range((S.k[0] + rec.every - 1) // rec.every, rec.state.shape[1]):
         for ln in range(n_lanes(S.x)):
             record_gap(rec, W.idx[ln], kk, timed)

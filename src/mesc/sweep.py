@@ -787,9 +787,15 @@ def _run_pool(
         # two ("OSError: [Errno 9] Bad file descriptor" at exit), so the thread is let end
         # first (taken before the shutdown, which forgets it)
         manager = getattr(pool, "_executor_manager_thread", None)  # private: best effort
+        results = getattr(pool, "_result_queue", None)
         pool.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             proc.join(5)
+        if results is not None:
+            # a worker killed between the header and the body of a result (over 16 KiB:
+            # two writes) leaves the manager thread reading for ever, as this process
+            # holds the pipe's write end too: closed, the read ends (EOFError, handled)
+            results._writer.close()
         if manager is not None:
             manager.join(5)
         raise

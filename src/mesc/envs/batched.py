@@ -496,8 +496,8 @@ class GameBatch:
 
     def formation_errors(self) -> np.ndarray:
         """Each pursuer's formation error (m), ``(B, P)``: ``|d_target - delta_it|`` plus
-        ``|d_nearest fellow - delta_ij|`` where it has fellows (as
-        :func:`mesc.metrics.formation_errors`)."""
+        ``|d_nearest fellow - delta_ij|`` where it has fellows
+        (:func:`mesc.metrics.formation_error_block`, the one definition)."""
         st = self._st
         err = np.empty((self.n_p, self.num_envs))
         block_formation_errors(
