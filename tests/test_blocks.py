@@ -201,12 +201,12 @@ def test_games_and_environments_call_one_compiled_driver_loop():
     driver's observation and loop with the same argument types: a kind is compiled once
     for both (numba compiles a literal argument, such as a constant ``0``, as a signature of
     its own, minutes of compilation each)."""
-    from mesc.driver import compiled
-    from warm_cache import warm  # a game and a Stepper step of the kind
+    from mesc.driver import compiled, compiled_single
+    from warm_cache import warm  # games and Stepper steps of the kind
 
     warm("modified")
     observe, advance = compiled("modified")[:2]
-    for fn in (observe, advance):
+    for fn in (observe, advance, compiled_single("modified")[0]):  # the last: blocks of one
         # what this process compiled or loaded, and what the disk cache holds (a driver
         # loaded from the cache does not load the loop it calls: its index tells)
         sigs = [str(s) for s in fn.signatures]

@@ -18,7 +18,8 @@ import time
 def warm(kind: str) -> None:
     """Compile the drivers of ``kind``: a game and a batch run through
     :func:`mesc.driver.run` (a block of one game has a driver of its own), and the
-    environments' stepping (:class:`mesc.driver.Stepper`, the kind's baseline commands)."""
+    environments' stepping (:class:`mesc.driver.Stepper`, the kind's baseline commands, of
+    one game and of two: a Stepper of one game steps with the one-lane loop)."""
     from mesc.driver import Stepper
     from mesc.engine import simulate
     from mesc.experiments import scenario_c
@@ -29,8 +30,9 @@ def warm(kind: str) -> None:
     sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, options=None))
     simulate(sc)  # a block of one game (mesc.driver.compiled_single)
     simulate([sc, sc], block=2)  # blocks of any number of games
-    st = Stepper(Batch.from_scenarios([sc]))
-    st.advance(st.commands(), 1)
+    for games in ([sc], [sc, sc]):
+        st = Stepper(Batch.from_scenarios(games))
+        st.advance(st.commands(), 1)
 
 
 def main(kinds: list[str]) -> None:
