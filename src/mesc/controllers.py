@@ -23,7 +23,9 @@ block of one game then runs the stage's loops as for any number of lanes), readi
 (:data:`mesc.params.ROW`) and its own ``W.KP[<its rows>.<name>, ln]``
 (:func:`mesc.params.field_rows`).  ``k``, ``t``: the sample and its time (s); ``full``: the
 full robot model; ``measured``: ``target_velocity = "measured"``
-(:func:`mesc.stages.target_feedforward` gives the feed-forward).  A kind with memory
+(:func:`mesc.stages.target_feedforward` gives the feed-forward).  ``n_e``: the number of
+evaders; the driver passes the constant 1 for games of one evader (so that a test
+``n_e == 1`` in a loop over lanes is decided when the loop is compiled).  A kind with memory
 declares ``state_size`` columns and keeps them in ``S.z[i, c, ln]`` (zero at t = 0).
 The lanes must not interact (lane ``ln`` alone gives the same numbers).
 """

@@ -78,8 +78,12 @@ def _observe(S, W, G, n_p, n_e, k):
     t = k * W.P[ROW.dt, 0]
     allocate(S, W, n_p, n_e, t)
     move_obstacles(S, W, G, MOTION, n_p, n_e, k, t)  # noqa: F821 - bound by specialise
-    sense(S, W, n_p, n_e)
-    update_metrics(S, W, n_p, n_e, t)
+    if n_e == 1:  # one evader: the constant (see _advance)
+        sense(S, W, n_p, 1)
+        update_metrics(S, W, n_p, 1, t)
+    else:
+        sense(S, W, n_p, n_e)
+        update_metrics(S, W, n_p, n_e, t)
 
 
 def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold, given, gu):
@@ -114,9 +118,17 @@ def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold, g
                     _give(S, given, gu, n_p, n_r)
                 limit_commands(S, W, n_p, n_r)
             fm = measure(S, W, n_p, n_e, k, full, measured)
-            if W.imp[FLAG_POSITION]:
-                sense(S, W, n_p, n_e)  # what the controller senses, from the measurements
-            CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+            # with one evader the stages get n_e as the constant 1: their loops over lanes
+            # then read its row, not each lane's target row through the groups (a gather
+            # per lane); the same arithmetic, the same bits (the gain: docs/architecture.md)
+            if n_e == 1:
+                if W.imp[FLAG_POSITION]:
+                    sense(S, W, n_p, 1)  # what the controller senses, from the measurements
+                CONTROLLER(S, W, n_p, 1, k, t, full, fm)  # noqa: F821
+            else:
+                if W.imp[FLAG_POSITION]:
+                    sense(S, W, n_p, n_e)
+                CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
             unmeasure(S, W)
             if hold == 2:
                 _give(S, given, gu, 0, n_p)
@@ -193,9 +205,14 @@ def _commands(S, W, G, n_p, n_e, full, measured, raw):
             raw[e, 1, ln] = S.uy[n_p + e, ln]
     limit_commands(S, W, n_p, n_r)
     fm = measure(S, W, n_p, n_e, k, full, measured)
-    if W.imp[FLAG_POSITION]:
-        sense(S, W, n_p, n_e)
-    CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+    if n_e == 1:  # as in _advance
+        if W.imp[FLAG_POSITION]:
+            sense(S, W, n_p, 1)
+        CONTROLLER(S, W, n_p, 1, k, t, full, fm)  # noqa: F821
+    else:
+        if W.imp[FLAG_POSITION]:
+            sense(S, W, n_p, n_e)
+        CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
     unmeasure(S, W)
 
 
@@ -215,8 +232,9 @@ def compiled(kind: str):
 
     Compiled once per (stage, registry) and cached on disk under a name that carries the
     hash of the stage's source file (a plug-in's edited stage is recompiled)."""
-    spec, motion, key, tag = _parts(kind)
+    spec, motion, key = _parts(kind)
     if key not in _compiled:
+        tag = _tag(spec)
         observe = specialise(_observe, f"observe_{tag}", loop=True, MOTION=motion)
         advance = advance_loop(kind, "advance")
         run_ = specialise(_run, f"run_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
@@ -235,8 +253,9 @@ def compiled_single(kind: str):
     for single games, batches run a game per block and a :class:`Stepper` of one game.  The
     same arithmetic in the same order: the same bits as a lane of any block (tested).
     Compiled on first use, cached on disk."""
-    _, _, key, tag = _parts(kind)
+    spec, _, key = _parts(kind)
     if key not in _compiled_single:
+        tag = _tag(spec)
         observe = compiled(kind)[0]
         advance = advance_loop(kind, "advance1", lanes=1)
         run_ = specialise(_run, f"run1_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
@@ -254,7 +273,8 @@ def advance_loop(
     :func:`mesc._jit.specialise`.  ``observe_parts`` rebind names of the observe stage
     (``allocate``, ``update_metrics``) and ``bindings`` those of the loop (``CONTROLLER``,
     ``OBSERVE``): ``benchmarks/stage_cost.py`` leaves a stage out that way."""
-    spec, motion, _, tag = _parts(kind)
+    spec, motion, _ = _parts(kind)
+    tag = _tag(spec)
     parts = dict(observe_parts or {})
     inline_name = f"observe_in_{name}_{tag}" if parts else f"observe_in_{tag}"
     observe = specialise(_observe, inline_name, inline=True, MOTION=motion, **parts)
@@ -263,14 +283,18 @@ def advance_loop(
 
 
 def _parts(kind: str):
-    """``(spec, motion, key, tag)`` of a kind: its registration, the motion dispatch, the
-    key of the compiled drivers and the tag their cached names carry (the hashes of the
-    stage's source file and of the motion kernels')."""
+    """``(spec, motion, key)`` of a kind: its registration, the motion dispatch and the key
+    of its compiled drivers."""
     spec = get_controller(kind)
     motion = motion_dispatch()
+    return spec, motion, (spec.stage, motion)
+
+
+def _tag(spec) -> str:
+    """The tag the cached names of a kind's drivers carry: the hashes of its stage's source
+    file and of the motion kernels' (read from disk: computed only when compiling)."""
     stage_name = getattr(spec.stage, "__name__", "stage")
-    tag = f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
-    return spec, motion, (spec.stage, motion), tag
+    return f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
 
 
 def _motion_kernels():

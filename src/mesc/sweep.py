@@ -791,11 +791,12 @@ def _run_pool(
         pool.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             proc.join(5)
-        if results is not None:
+        writer = getattr(results, "_writer", None)  # private too: best effort
+        if writer is not None:
             # a worker killed between the header and the body of a result (over 16 KiB:
             # two writes) leaves the manager thread reading for ever, as this process
             # holds the pipe's write end too: closed, the read ends (EOFError, handled)
-            results._writer.close()
+            writer.close()
         if manager is not None:
             manager.join(5)
         raise

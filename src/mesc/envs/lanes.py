@@ -22,17 +22,20 @@ from .batched import GameBatch
 #: Game seeds are drawn below this bound (as the single environments draw them).
 SEED_BOUND = 2**31 - 1
 
-_announced: set[str] = set()
+_announced: set[tuple[str, bool]] = set()
 
 
-def announce_compile(kind: str) -> None:
-    """Say once per process and kind when the driver is about to be compiled (not cached)."""
-    if kind in _announced:
+def announce_compile(kind: str, n_games: int) -> None:
+    """Say once per process and kind when the driver loop a block of ``n_games`` games steps
+    with is about to be compiled (not cached)."""
+    one = n_games == 1
+    if (kind, one) in _announced:
         return
-    _announced.add(kind)
-    from ..driver import compiled
+    _announced.add((kind, one))
+    from ..driver import compiled, compiled_single
 
-    advance = compiled(kind)[1]
+    # a block of one game steps with the loop compiled for one lane (driver.Stepper)
+    advance = compiled_single(kind)[0] if one else compiled(kind)[1]
     try:  # numba's cache index of the compiled driver (private attributes: best effort)
         cached = os.path.exists(advance._cache._cache_file._index_path)
     except AttributeError:  # pragma: no cover - another numba version
@@ -100,7 +103,7 @@ class Lanes:
         n = self.batch.num_envs
         per = lane_seeds(seed, n)
         games = [self._game_seed(b, per[b]) for b in range(n)]
-        announce_compile(self.batch.template.controller.kind)
+        announce_compile(self.batch.template.controller.kind, n)
         self.batch.reset(games)
         self.pending[:] = False
         self.n_pending = 0
