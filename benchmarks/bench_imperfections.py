@@ -1,10 +1,19 @@
 """Cost of each imperfection alone (docs/robustness.md, section Cost).
 
-Run: ``.venv/bin/python benchmarks/bench_imperfections.py``.  256 PEG games x 1,000 steps
-per setting, two interleaved rounds, scenario-steps/s; ratios measured in one run only
-(the machines are shared and noisy).
+Run: ``.venv/bin/python benchmarks/bench_imperfections.py [--games N] [--steps N]
+[--rounds N]``.  256 PEG games x 1,000 steps per setting, three interleaved rounds; for
+each setting the best round's scenario-steps/s, its slowdown against no imperfection and
+what it adds per scenario-step (ns on one core: the wall time times the threads).  Ratios
+measured in one run only (the machines are shared and noisy).
+
+"bias 1e-9 m" isolates what every sensing imperfection on positions shares: the true
+positions saved and restored around the controller, the held measurements, and the
+sensing stage run a second time, on the measurements (a bias that small is a pass of two
+additions and changes nothing else).
 """
 
+import argparse
+import os
 import time
 
 from mesc.bench import every_imperfection
@@ -14,12 +23,11 @@ from mesc.scenario_file import shipped
 from mesc.world import Batch
 
 
-def main(games: int = 256, steps: int = 1000, rounds: int = 2) -> None:
-    base = shipped("PEG_random")
-    dt = base.simulation.dt
-    base = base.replace(simulation=base.simulation.replace(duration=steps * dt, record_every=0))
-    settings = {
+def settings(dt: float) -> dict:
+    """Name -> the scenario tables of one setting (``dt`` the sample time)."""
+    return {
         "none": {},
+        "bias 1e-9 m (shared sensing part)": {"sensing": SensingParams(bias=1e-9)},
         "position_noise": {"sensing": SensingParams(position_noise=0.05)},
         "delay": {"sensing": SensingParams(delay=2 * dt)},
         "dropout": {"sensing": SensingParams(dropout=0.05)},
@@ -31,19 +39,37 @@ def main(games: int = 256, steps: int = 1000, rounds: int = 2) -> None:
         "force_noise": {"disturbance": DisturbanceParams(5.0, 0.5)},
         "all": every_imperfection(dt),
     }
+
+
+def main(games: int = 256, steps: int = 1000, rounds: int = 3) -> None:
+    base = shipped("PEG_random")
+    dt = base.simulation.dt
+    base = base.replace(simulation=base.simulation.replace(duration=steps * dt, record_every=0))
     batches = {
         name: Batch.from_scenarios([base.replace(**tables).realize(i) for i in range(games)])
-        for name, tables in settings.items()
+        for name, tables in settings(dt).items()
     }
     for batch in batches.values():
         simulate(batch, check=False)  # compile or load, warm up
-    for r in range(rounds):
+    rates: dict = {name: [] for name in batches}
+    for _ in range(rounds):
         for name, batch in batches.items():
             t0 = time.perf_counter()
             simulate(batch, check=False)
-            rate = games * steps / (time.perf_counter() - t0)
-            print(f"round {r}: {name:28s} {rate / 1e6:.2f} M scenario-steps/s")
+            rates[name].append(games * steps / (time.perf_counter() - t0))
+    threads = int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1))
+    best = {name: max(r) for name, r in rates.items()}
+    print(f"| on | M scenario-steps/s (best of {rounds}) | slowdown | adds (ns, one core) |")
+    print("|---|---|---|---|")
+    for name, rate in best.items():
+        adds = (1.0 / rate - 1.0 / best["none"]) * threads * 1e9
+        print(f"| {name} | {rate / 1e6:.2f} | {best['none'] / rate:.2f}x | {adds:.0f} |")
 
 
 if __name__ == "__main__":
-    main()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--games", type=int, default=256)
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--rounds", type=int, default=3)
+    a = ap.parse_args()
+    main(a.games, a.steps, a.rounds)

@@ -24,10 +24,8 @@ WRITE_BACK = re.compile(
 
 #: The ones left, each off the hot path or without an exact rewrite.
 ALLOWED = {
-    # a measurement that drops out holds the last one; positions and velocities may be
-    # -0.0, which kept() would make +0.0 (only with sensing.dropout on)
-    ("imperfections.py", "X[r, ln] = S.hx[j, ln] if drop else X[r, ln]"),
-    ("imperfections.py", "Y[r, ln] = S.hy[j, ln] if drop else Y[r, ln]"),
+    # the dropout of a target velocity holds the last one (velocities may be -0.0, which
+    # kept() would make +0.0; one row of each block, only with sensing.dropout on)
     ("imperfections.py", "W.mvx[e, ln] = S.hvx[e, ln] if drop else W.mvx[e, ln]"),
     ("imperfections.py", "W.mvy[e, ln] = S.hvy[e, ln] if drop else W.mvy[e, ln]"),
     # only once some lane of the block has stopped

@@ -7,9 +7,10 @@ The stages are :mod:`mesc.stages`; the wiring of one sample is :func:`_advance` 
 :func:`_observe`, in the order of the paper's Fig. 4::
 
     observe(k):   allocate -> move obstacles -> sense -> metrics
-    advance(k):   evaders -> limit -> measure -> CONTROLLER -> unmeasure -> limit
+    advance(k):   evaders -> limit -> measure -> control -> unmeasure -> limit
                   -> autopilot -> actuate -> record -> disturb -> plant -> wheel limit
                   -> check, then observe(k + 1)
+    control(k):   sense (on the measurements, if they differ) -> CONTROLLER
 
 ``measure``/``unmeasure``, ``actuate``, ``disturb`` and the wheel limit are the
 imperfections (:mod:`mesc.imperfections`); each returns at once where no game of the block
@@ -78,7 +79,7 @@ def _observe(S, W, G, n_p, n_e, k):
     t = k * W.P[ROW.dt, 0]
     allocate(S, W, n_p, n_e, t)
     move_obstacles(S, W, G, MOTION, n_p, n_e, k, t)  # noqa: F821 - bound by specialise
-    if n_e == 1:  # one evader: the constant (see _advance)
+    if n_e == 1:  # one evader: the constant (see _control)
         sense(S, W, n_p, 1)
         update_metrics(S, W, n_p, 1, t)
     else:
@@ -118,17 +119,7 @@ def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold, g
                     _give(S, given, gu, n_p, n_r)
                 limit_commands(S, W, n_p, n_r)
             fm = measure(S, W, n_p, n_e, k, full, measured)
-            # with one evader the stages get n_e as the constant 1: their loops over lanes
-            # then read its row, not each lane's target row through the groups (a gather
-            # per lane); the same arithmetic, the same bits (the gain: docs/architecture.md)
-            if n_e == 1:
-                if W.imp[FLAG_POSITION]:
-                    sense(S, W, n_p, 1)  # what the controller senses, from the measurements
-                CONTROLLER(S, W, n_p, 1, k, t, full, fm)  # noqa: F821
-            else:
-                if W.imp[FLAG_POSITION]:
-                    sense(S, W, n_p, n_e)
-                CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+            CONTROL(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821 - bound by specialise
             unmeasure(S, W)
             if hold == 2:
                 _give(S, given, gu, 0, n_p)
@@ -191,6 +182,24 @@ def _give(S, given, gu, r0, r1):
                 S.uy[r, ln] = gu[r, 1, ln]
 
 
+def _control(S, W, n_p, n_e, k, t, full, fm):
+    """The controller at sample ``k`` (time ``t``), from the measurements: the sensing
+    stage again on the measured positions (where they differ from the true ones), then
+    the kind's stage (``CONTROLLER``); ``fm`` the feed-forward mode of
+    :func:`mesc.imperfections.measure`."""
+    # with one evader the stages get n_e as the constant 1: their loops over lanes then
+    # read its row, not each lane's target row through the groups (a gather per lane);
+    # the same arithmetic, the same bits (the gain: docs/architecture.md)
+    if n_e == 1:
+        if W.imp[FLAG_POSITION]:
+            sense(S, W, n_p, 1)
+        CONTROLLER(S, W, n_p, 1, k, t, full, fm)  # noqa: F821 - bound by specialise
+    else:
+        if W.imp[FLAG_POSITION]:
+            sense(S, W, n_p, n_e)
+        CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+
+
 def _commands(S, W, G, n_p, n_e, full, measured, raw):
     """The commands the evaders' motions and the controller give at the block's sample:
     evaders' raw commands into ``raw`` (E, 2, nl), then limited into ``S.ux``; the
@@ -205,14 +214,7 @@ def _commands(S, W, G, n_p, n_e, full, measured, raw):
             raw[e, 1, ln] = S.uy[n_p + e, ln]
     limit_commands(S, W, n_p, n_r)
     fm = measure(S, W, n_p, n_e, k, full, measured)
-    if n_e == 1:  # as in _advance
-        if W.imp[FLAG_POSITION]:
-            sense(S, W, n_p, 1)
-        CONTROLLER(S, W, n_p, 1, k, t, full, fm)  # noqa: F821
-    else:
-        if W.imp[FLAG_POSITION]:
-            sense(S, W, n_p, n_e)
-        CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+    CONTROL(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
     unmeasure(S, W)
 
 
@@ -238,7 +240,9 @@ def compiled(kind: str):
         observe = specialise(_observe, f"observe_{tag}", loop=True, MOTION=motion)
         advance = advance_loop(kind, "advance")
         run_ = specialise(_run, f"run_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
-        commands = specialise(_commands, f"commands_{tag}", MOTION=motion, CONTROLLER=spec.stage)
+        commands = specialise(
+            _commands, f"commands_{tag}", MOTION=motion, CONTROL=_control_of(spec.stage, tag)
+        )
         _compiled[key] = (observe, advance, run_, commands)
     return _compiled[key]
 
@@ -271,15 +275,24 @@ def advance_loop(
     The kind's stage, the motion dispatch and the observe stage (inlined: a call per
     sample would pass every array of the block) are bound; ``lanes`` as in
     :func:`mesc._jit.specialise`.  ``observe_parts`` rebind names of the observe stage
-    (``allocate``, ``update_metrics``) and ``bindings`` those of the loop (``CONTROLLER``,
-    ``OBSERVE``): ``benchmarks/stage_cost.py`` leaves a stage out that way."""
+    (``allocate``, ``update_metrics``) and ``bindings`` those of the loop (``OBSERVE``;
+    ``CONTROLLER``, bound in the inlined ``_control``): ``benchmarks/stage_cost.py`` leaves
+    a stage out that way."""
     spec, motion, _ = _parts(kind)
     tag = _tag(spec)
     parts = dict(observe_parts or {})
     inline_name = f"observe_in_{name}_{tag}" if parts else f"observe_in_{tag}"
     observe = specialise(_observe, inline_name, inline=True, MOTION=motion, **parts)
-    bind = {"MOTION": motion, "CONTROLLER": spec.stage, "OBSERVE": observe, **bindings}
+    bind = {"MOTION": motion, "OBSERVE": observe, **bindings}
+    stage = bind.pop("CONTROLLER", spec.stage)
+    control_tag = tag if stage is spec.stage else f"{name}_{tag}"
+    bind["CONTROL"] = _control_of(stage, control_tag)
     return specialise(_advance, f"{name}_{tag}", loop=True, lanes=lanes, **bind)
+
+
+def _control_of(stage, tag: str):
+    """The controller template (``_control``) with the kind's ``stage`` bound, inlined."""
+    return specialise(_control, f"control_in_{tag}", inline=True, CONTROLLER=stage)
 
 
 def _parts(kind: str):

@@ -328,8 +328,15 @@ def _measure_rows(S, W, X, Y, SX, SY, j0, robots, k, kd_all):
                 kg = k - W.k0[ln]
                 u = uniform_of(mix64(W.keys[STREAM_DROPOUT, j, ln] ^ np.uint64(kg)))
                 drop = (pd > 0.0) & (kg > 0) & (u < pd)
-                X[r, ln] = S.hx[j, ln] if drop else X[r, ln]
-                Y[r, ln] = S.hy[j, ln] if drop else Y[r, ln]
+                # both values loaded, then selected: a load in one arm of a conditional
+                # expression kept the compiler from vectorising this loop (6.7x slower
+                # alone, measured); a select, not kept() (positions may be -0.0)
+                hx = S.hx[j, ln]
+                hy = S.hy[j, ln]
+                x = X[r, ln]
+                y = Y[r, ln]
+                X[r, ln] = hx if drop else x
+                Y[r, ln] = hy if drop else y
         for ln in range(nl):
             S.hx[j, ln] = X[r, ln]
             S.hy[j, ln] = Y[r, ln]
@@ -470,6 +477,9 @@ def disturb(S, W, k):
         return
     P = W.P
     for r in range(S.x.shape[0]):
+        # two passes, the force then its projection, each over few arrays: compiled
+        # alone, the one pass over ten arrays did not vectorise (3x slower); inlined in
+        # the driver both forms measured the same (docs/robustness.md, Cost)
         for ln in range(n_lanes(S.x)):
             sig = P[ROW.force_noise, ln]
             on = sig > 0.0
@@ -479,10 +489,11 @@ def disturb(S, W, k):
             gain = P[ROW.force_gain, ln]
             fx = ou_step(S.fx[r, ln], n1, kg, sig, decay, gain)
             fy = ou_step(S.fy[r, ln], n2, kg, sig, decay, gain)
-            fx = fx if on else 0.0
-            fy = fy if on else 0.0
-            S.fx[r, ln] = fx
-            S.fy[r, ln] = fy
+            S.fx[r, ln] = fx if on else 0.0
+            S.fy[r, ln] = fy if on else 0.0
+        for ln in range(n_lanes(S.x)):
+            fx = S.fx[r, ln]
+            fy = S.fy[r, ln]
             c = W.cc[r, ln]
             s = W.sn[r, ln]
             W.fd[r, ln] = fx * c + fy * s
