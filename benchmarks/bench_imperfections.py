@@ -13,8 +13,9 @@ additions and changes nothing else).
 """
 
 import argparse
-import os
 import time
+
+import numba
 
 from mesc.bench import every_imperfection
 from mesc.engine import simulate
@@ -57,7 +58,7 @@ def main(games: int = 256, steps: int = 1000, rounds: int = 3) -> None:
             t0 = time.perf_counter()
             simulate(batch, check=False)
             rates[name].append(games * steps / (time.perf_counter() - t0))
-    threads = int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1))
+    threads = numba.get_num_threads()  # the threads the driver ran on
     best = {name: max(r) for name, r in rates.items()}
     print(f"| on | M scenario-steps/s (best of {rounds}) | slowdown | adds (ns, one core) |")
     print("|---|---|---|---|")
