@@ -306,3 +306,82 @@ def test_a_failed_run_removes_the_parents_it_created(tmp_path, capsys):
     assert cli.main([*argv, "--quiet"]) == 2  # a numerical blow-up at t = 0.010 s
     assert "blow-up" in capsys.readouterr().err
     assert [p.name for p in tmp_path.iterdir()] == ["wild.toml"]
+
+
+def test_a_folder_mesc_wrote_is_not_replaced_once_it_holds_a_users_file(tmp_path, capsys):
+    """The marker lists the files mesc wrote; a file added since (the user's notes) keeps
+    the folder from being replaced (--force replaces it), and the replay ``mesc replay``
+    writes into the folder does not count as the user's."""
+    scen = _short_c1(tmp_path / "s.toml")
+    out = tmp_path / "o"
+    assert cli.main(["run", str(scen), "--out", str(out), "--quiet"]) == 0
+    listed = (out / ".mesc-output").read_text().split("files:\n", 1)[1].split()
+    assert sorted(listed) == sorted(p.name for p in out.iterdir() if p.name != ".mesc-output")
+    assert cli.main(["replay", str(out)]) == 0  # out/replay.html, mesc's own
+    assert cli.main(["run", str(scen), "--out", str(out), "--quiet"]) == 0
+    (out / "notes.txt").write_text("mine")
+    assert cli.main(["run", str(scen), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "holds files mesc did not write (notes.txt)" in err and "--force" in err
+    assert (out / "notes.txt").read_text() == "mine"
+    (out / "notes.txt").unlink()
+    (out / "figs").mkdir()
+    (out / "figs" / "mine.png").write_bytes(b"x")
+    assert cli.main(["run", str(scen), "--out", str(out), "--quiet"]) == 2
+    assert "figs/mine.png" in capsys.readouterr().err
+    assert cli.main(["run", str(scen), "--out", str(out), "--quiet", "--force"]) == 0
+    assert not (out / "figs").exists()
+
+
+def test_replay_never_replaces_a_file_it_did_not_write(tmp_path, capsys):
+    scen = _short_c1(tmp_path / "s.toml")
+    run = tmp_path / "r"
+    assert cli.main(["run", str(scen), "--out", str(run), "--quiet"]) == 0
+    user = tmp_path / "a.txt"
+    user.write_text("precious")
+    for target, what in (
+        (user, "is not a replay mesc wrote"),
+        (scen, "is not a replay mesc wrote"),
+        (run / "trajectory.nc", "is the trajectory being replayed"),
+        (run, "is a folder"),
+    ):
+        before = target.read_bytes() if target.is_file() else None
+        assert cli.main(["replay", str(run), "--out", str(target)]) == 2
+        err = capsys.readouterr().err
+        assert what in err and len(err.strip().splitlines()) == 1
+        if before is not None:
+            assert target.read_bytes() == before
+    page = tmp_path / "page.html"
+    assert cli.main(["replay", str(run), "--out", str(page)]) == 0
+    assert cli.main(["replay", str(run), "--out", str(page)]) == 0  # its own: replaced
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "page.html", "r", "s.toml"]
+
+
+def test_record_every_0_writes_the_metrics_only_and_refuses_figures_before_running(
+    tmp_path, capsys
+):
+    scen = _short_c1(tmp_path / "s.toml")
+    out = tmp_path / "o"
+    args = ["run", str(scen), "--out", str(out), "--set", "simulation.record_every=0"]
+    assert cli.main([*args, "--html"]) == 2
+    assert "record_every` = 0 records no trajectory, which --html draws" in capsys.readouterr().err
+    assert not out.exists()
+    assert cli.main(args) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".mesc-output",
+        "metrics.json",
+        "scenario.toml",
+    ]
+    assert json.loads((out / "metrics.json").read_text())["collision"] is False
+
+
+def test_an_unbounded_range_is_drawn_without_a_circle(tmp_path):
+    """``d_range = inf`` and ``r_obs = inf`` (every robot and obstacle seen): the figures
+    and the replay page are written (JSON has no infinity)."""
+    scen = _short_c1(tmp_path / "s.toml")
+    out = tmp_path / "o"
+    argv = ["run", str(scen), "--out", str(out), "--quiet", "--html"]
+    argv += ["--set", "controller.d_range=inf", "--set", "controller.r_obs=inf"]
+    assert cli.main(argv) == 0
+    page = (out / "replay.html").read_text()
+    assert '"d_range":null' in page and '"r_obs":null' in page

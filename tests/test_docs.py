@@ -31,3 +31,29 @@ def test_api_reference_builds_strict_without_warnings(tmp_path):
     page = (tmp_path / "site" / "api-outputs" / "index.html").read_text()
     assert "run_to_folder" in page and "OutputError" in page
     assert "run_sweep" in page and "load_results" in page
+
+
+def test_the_validation_messages_shown_in_the_docs_are_what_mesc_prints(
+    tmp_path, monkeypatch, capsys
+):
+    """docs/robustness.md's example errors of `mesc validate`, remade from the example game
+    with the bad value, line for line."""
+    import re
+
+    from mesc import cli
+
+    shown = [
+        line
+        for line in (ROOT / "docs" / "robustness.md").read_text().splitlines()
+        if line.startswith("mesc: error: my_game.toml: `sensing.")
+    ]
+    assert len(shown) == 2
+    base = (ROOT / "examples" / "my_game.toml").read_text()
+    assert "[sensing]" not in base
+    monkeypatch.chdir(tmp_path)
+    for line in shown:
+        m = re.match(r"mesc: error: my_game.toml: `sensing\.(\w+)` .*, got ([^ ]+)", line)
+        assert m, line
+        (tmp_path / "my_game.toml").write_text(f"{base}\n[sensing]\n{m[1]} = {m[2]}\n")
+        assert cli.main(["validate", "my_game.toml"]) == 2
+        assert capsys.readouterr().err.strip() == line

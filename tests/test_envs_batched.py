@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import math
 import pickle
+import re
 import warnings
 import weakref
 
@@ -270,15 +272,94 @@ def test_bad_input_raises_mesc_errors():
         env.step(np.array([[np.nan, 0.0], [0.0, 0.0]]))
     with pytest.raises(mesc.ParameterError, match="seeds"):
         env.reset(seed=[1])
+    with pytest.raises(mesc.ParameterError, match=r"`seed` must be None.*got 1\.5"):
+        env.reset(seed=1.5)
+    # actions of the wrong shape are refused, not reshaped; the message says what is wrong
+    for bad in (np.zeros(4), np.zeros((1, 4)), np.zeros((4, 1)), np.zeros((2, 3))):
+        with pytest.raises(mesc.ParameterError, match=re.escape(f"got shape {bad.shape}")):
+            env.step(bad)
+    with pytest.raises(mesc.ParameterError, match="got a non-finite value"):
+        env.step(np.array([[np.inf, 0.0], [0.0, 0.0]]))
+    for tol in ((-1.0, -1.0), (math.nan, 0.25), 5, (1.0,)):
+        with pytest.raises(mesc.ParameterError, match="encircle_tolerance"):
+            me.PursuitVectorEnv(2, encircle_tolerance=tol)
+    with pytest.raises(mesc.ParameterError, match="games"):
+        mesc.simulate("C1")
+    with pytest.raises(mesc.ScenarioError, match="scenario 1 of a batch must be a mesc.Scenario"):
+        mesc.simulate([default_scenario().realize(0), "C1"])
 
 
-def test_pursuer_learner_among_kind_teammates_and_flee_opponent():
-    env = me.PursuitVectorEnv(3, role="pursuer", learner=1, opponent="flee", frame_skip=20)
+def test_reset_at_refuses_lanes_that_are_not_game_indices():
+    env = me.BatchedParallelEnv(num_envs=2)
+    env.reset(seed=0)
+    for bad, what in (
+        ([5], "below 2"),
+        ([-1], "below 2"),
+        ([0.7], "integers"),
+        ([1, 1], "distinct"),
+    ):
+        with pytest.raises(mesc.ParameterError, match=what):
+            env.reset_at(bad, seed=[42] * len(bad))
+    with pytest.raises(mesc.ParameterError, match="one seed per lane"):
+        env.game.reset_lanes([0, 1], [3])
+    assert env.game.time().tolist() == [0.0, 0.0]  # nothing restarted or stepped
+
+
+@pytest.mark.parametrize("opponent", ["flee", "random_walk"])
+def test_pursuer_learner_among_kind_teammates_and_an_evader_strategy(opponent):
+    env = me.PursuitVectorEnv(3, role="pursuer", learner=1, opponent=opponent, frame_skip=20)
+    names = {"flee": "Flee", "random_walk": "RandomWalk"}
+    assert type(env.game.template.evaders[0].strategy).__name__ == names[opponent]
     obs, _ = env.reset(seed=0)
     assert env.robot == 1 and obs.shape == (3, env.single_observation_space.shape[0])
     for _ in range(10):
         obs, rew, term, trunc, info = env.step(env.action_space.sample())
     assert np.isfinite(rew).all() and info["t"].shape == (3,)
+    single = gym.make("mesc/Pursuit-v0", opponent=opponent)
+    single.reset(seed=0)
+    single.step(single.action_space.sample())
+
+
+def test_a_random_walk_covers_an_episode_longer_than_the_scenario():
+    """The walk is drawn for ``max_cycles`` steps where they outlast the scenario's
+    duration: its legs keep turning to the end (the last leg was held before)."""
+    from mesc.evaders import RandomWalk
+
+    sc = default_scenario()  # 50 s
+    sc = sc.replace(evaders=(Evader((30.0, 30.0), strategy=RandomWalk(speed=1.25, period=2.0)),))
+    gb = GameBatch(sc, 1, learners=[], frame_skip=10, max_cycles=2000)  # 100 s
+    assert gb.template.simulation.duration == pytest.approx(100.0)
+    times = gb.games()[0].evaders[0].motion.times
+    assert times[-1] == pytest.approx(98.0) and len(times) == 50
+    short = GameBatch(sc, 1, learners=[], frame_skip=10, max_cycles=500)  # 25 s: as it was
+    assert short.template.simulation.duration == 50.0
+
+
+def test_max_cycles_is_the_games_horizon_on_every_path():
+    """``max_cycles`` (not Gymnasium's ``max_episode_steps``, which the single env does not
+    see): the same truncation, time left and rewards in the single env, the sync vector env
+    and the vector entry point."""
+    kw = dict(num_envs=2, max_cycles=7)
+    vec = gym.make_vec("mesc/Pursuit-v0", vectorization_mode="vector_entry_point", **kw)
+    syn = gym.make_vec("mesc/Pursuit-v0", vectorization_mode="sync", **kw)
+    one = gym.make("mesc/Pursuit-v0", max_cycles=7)
+    o1, _ = vec.reset(seed=0)
+    o2, _ = syn.reset(seed=0)
+    o3, _ = one.reset(seed=0)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(o1[0], o3)
+    a = np.zeros((2, 2), np.float32)
+    for _ in range(7):
+        s1, s2 = vec.step(a), syn.step(a)
+        s3 = one.step(a[0])
+    for x, y in zip(s1[:4], s2[:4], strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert s1[3].all() and s3[3] and one.unwrapped.game.max_cycles == 7
+    np.testing.assert_array_equal(s1[0][0], s3[0])
+    assert s1[1][0] == s3[1]
+    assert s3[0][-1] == 0.0  # no time left
+    vec.close()
+    syn.close()
 
 
 def test_env_bench_measures_every_size_and_the_single_env():

@@ -311,13 +311,23 @@ def test_a_restarted_game_measures_its_start_until_the_delay_has_passed():
     assert not np.array_equal(gb._st.S.x[:, 1], start[0])  # the robots did move
 
 
-def test_a_restarted_noisy_game_draws_what_it_draws_alone():
+@pytest.mark.parametrize("target_velocity", ["command", "measured"])
+@pytest.mark.parametrize("delay", [0, 4])
+def test_a_restarted_noisy_game_draws_what_it_draws_alone(delay, target_velocity):
     """Every random imperfection on (position and velocity noise, bias, dropout, torque
-    noise, a correlated force): a game restarted in a running block (its lane's clock
-    ``W.k0``) ends where the same game run alone by ``simulate`` ends, bit for bit."""
+    noise, a correlated force), with and without a delay, the evader's command or its
+    velocity fed forward: a game restarted in a running block (its lane's clock ``W.k0``)
+    ends where the same game run alone by ``simulate`` ends, bit for bit."""
     from mesc.params import ActuationParams, DisturbanceParams
 
-    tpl = _sensing(position_noise=0.1, velocity_noise=0.05, bias=0.02, dropout=0.1).replace(
+    tpl = _sensing(
+        target_velocity,
+        position_noise=0.1,
+        velocity_noise=0.05,
+        bias=0.02,
+        dropout=0.1,
+        delay=delay * DT,
+    ).replace(
         actuation=ActuationParams(torque_noise=0.3),
         disturbance=DisturbanceParams(force_noise=2.0, force_correlation=0.2),
     )

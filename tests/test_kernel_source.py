@@ -1,6 +1,7 @@
 """The kernels' loops stay free of write-back selects (mesc._jit.kept), and kept() is the
 identity on the values it is used on."""
 
+import ast
 import math
 import re
 from pathlib import Path
@@ -15,19 +16,73 @@ from mesc._jit import kept, kernel, n_lanes, specialise
 
 SRC = Path(mesc.__file__).resolve().parent
 
+
 #: ``a[i] = new if c else a[i]``, ``a[i] = min(a[i], new)``: LLVM stores the unchanged
-#: value conditionally, with masked stores, several times slower on AMD cores.
-WRITE_BACK = re.compile(
-    r"^\s*(?P<t>[A-Za-z_][\w.]*\[[^\]]*\])\s*=\s*"
-    r"(?:.*\belse\s+(?P=t)\s*\)?\s*$|(?:min|max)\(\s*(?P=t)\s*,)"
-)
+#: value conditionally, with masked stores, several times slower on AMD cores.  The
+#: unchanged value may be the element itself or a local loaded from it earlier in the
+#: same function (``x = a[i]`` ... ``a[i] = new if c else x``).
+def _is_element(e: ast.expr, element: str, loaded: dict[str, str]) -> bool:
+    """Whether ``e`` is ``element`` itself or a local last loaded from it."""
+    return ast.unparse(e) == element or (isinstance(e, ast.Name) and loaded.get(e.id) == element)
+
+
+def write_back_selects(text: str) -> set[str]:
+    """The stripped source lines of ``text`` that store a select (or min/max) of the
+    element they store to."""
+    lines = text.splitlines()
+    found = set()
+    for fn in ast.walk(ast.parse(text)):
+        if not isinstance(fn, ast.FunctionDef):
+            continue
+        loaded: dict[str, str] = {}  # local name -> the element it was last loaded from
+        # the assignments in source order, the loops' bodies included
+        body = sorted(
+            (n for n in ast.walk(fn) if isinstance(n, ast.Assign | ast.AugAssign)),
+            key=lambda n: (n.lineno, n.col_offset),
+        )
+        for node in body:
+            if isinstance(node, ast.AugAssign):
+                if isinstance(node.target, ast.Name):
+                    loaded.pop(node.target.id, None)  # no longer the element's value
+                continue
+            if len(node.targets) != 1:
+                continue
+            target, value = node.targets[0], node.value
+            if isinstance(target, ast.Name):
+                if isinstance(value, ast.Subscript):
+                    loaded[target.id] = ast.unparse(value)
+                else:
+                    loaded.pop(target.id, None)
+                continue
+            if not isinstance(target, ast.Subscript):
+                continue
+            t = ast.unparse(target)
+            arms: list[ast.expr] = []
+            if isinstance(value, ast.IfExp):
+                arms = [value.body, value.orelse]
+            elif isinstance(value, ast.Call) and getattr(value.func, "id", "") in ("min", "max"):
+                arms = list(value.args)
+            hit = any(_is_element(e, t, loaded) for e in arms)
+            if hit:
+                found.add(lines[node.lineno - 1].strip())
+    return found
+
 
 #: The ones left, each off the hot path or without an exact rewrite.
 ALLOWED = {
-    # the dropout of a target velocity holds the last one (velocities may be -0.0, which
-    # kept() would make +0.0; one row of each block, only with sensing.dropout on)
+    # the dropout holds the last measurement (positions and velocities may be -0.0, which
+    # kept() would make +0.0); the positions' pass loads both values first (measured
+    # vectorised: 0.30 ns per object and game), the velocities are one row of each block
+    ("imperfections.py", "X[r, ln] = hx if drop else x"),
+    ("imperfections.py", "Y[r, ln] = hy if drop else y"),
     ("imperfections.py", "W.mvx[e, ln] = S.hvx[e, ln] if drop else W.mvx[e, ln]"),
     ("imperfections.py", "W.mvy[e, ln] = S.hvy[e, ln] if drop else W.mvy[e, ln]"),
+    # the wheel limit keeps the velocities of the robots within it (velocities may be
+    # -0.0); loaded before the select, only with actuation.wheel_speed_limit on, measured
+    # near its arithmetic (the sincos of each robot's heading; docs/robustness.md, Cost)
+    ("imperfections.py", "W.n3[r, ln] = (v * c - a * w * s if full else v) if over else n3"),
+    ("imperfections.py", "W.n4[r, ln] = (v * s + a * w * c if full else w) if over else n4"),
+    ("imperfections.py", "W.n5[r, ln] = w if (over and full) else n5"),
     # only once some lane of the block has stopped
     ("stages.py", "old[r, ln] = new[r, ln] if active[ln] else old[r, ln]"),
     # integers (x + 0 folds away) and no faster form measured
@@ -43,15 +98,25 @@ def test_kernels_have_no_write_back_selects_but_the_listed_ones():
         text = path.read_text()
         if "@kernel" not in text and "@jit" not in text:
             continue  # plain Python (figures, files): no compiled loops
-        for line in text.splitlines():
-            if WRITE_BACK.search(line):
-                found.add((path.name, line.strip()))
+        found |= {(path.name, line) for line in write_back_selects(text)}
     assert found - ALLOWED == set(), "use kept() or add `term if c else -0.0` (mesc._jit.kept)"
-    # the pattern finds what it is meant to find (and the list is not stale)
+    # the check finds what it is meant to find (and the list is not stale)
     assert found == ALLOWED
-    assert WRITE_BACK.search("    W.gx[i, ln] = gx + t if pair else W.gx[i, ln]")
-    assert WRITE_BACK.search("    acc[0, ln] = min(acc[0, ln], d2)")
-    assert not WRITE_BACK.search("    acc[0, ln] = min(kept(acc[0, ln]), d2)")
+
+
+def test_the_write_back_check_sees_each_form():
+    def hits(src: str) -> set[str]:
+        return write_back_selects("def f(W, acc, x, d2, pair, c):\n" + src)
+
+    assert hits("    W.gx[i, ln] = gx + t if pair else W.gx[i, ln]\n")
+    assert hits("    W.gx[i, ln] = W.gx[i, ln] if pair else gx\n")
+    assert hits("    acc[0, ln] = min(acc[0, ln], d2)\n")
+    assert hits("    old = acc[0, ln]\n    acc[0, ln] = d2 if c else old\n")
+    assert not hits("    acc[0, ln] = min(kept(acc[0, ln]), d2)\n")
+    # a local loaded from another element, or loaded and then replaced, is a plain select
+    assert not hits("    old = acc[1, ln]\n    acc[0, ln] = d2 if c else old\n")
+    assert not hits("    old = acc[0, ln]\n    old = 2.0 * d2\n    acc[0, ln] = d2 if c else old\n")
+    assert not hits("    old = acc[0, ln]\n    old += d2\n    acc[0, ln] = d2 if c else old\n")
 
 
 @njit

@@ -235,7 +235,7 @@ def _err(text: str) -> str:
         (
             'name = "t"',
             'name = "t"\n[controller]\nk4 = -1.48',
-            ["`autopilot.k4`", "positive", "-1.48"],
+            ["`controller.k4`", "positive", "-1.48"],
         ),
         (
             'name = "t"',

@@ -361,3 +361,105 @@ def test_summarize_into_a_closed_pipe_is_quiet(tmp_path):
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 141
     assert err == ""
+
+
+def _file(tmp_path, sweep_table="", duration=2.0, name="s.toml"):
+    sc = mesc.shipped("PEG_random")
+    path = tmp_path / name
+    text = mesc.dumps(sc.replace(simulation=sc.simulation.replace(duration=duration)))
+    path.write_text(text + sweep_table)
+    return path
+
+
+def _strict_json(path):
+    def refuse(token):
+        raise ValueError(f"{path}: {token} is not JSON")
+
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+def test_sweep_refusals_come_before_anything_is_written(tmp_path, capsys):
+    """An autopilot test, a range over a field of discrete values, a --set on a field the
+    grid varies: exit 2, one line naming the file, and no folder (validate says the same)."""
+    ranged = _file(tmp_path, '\n[sweep]\nranges = { "sensing.delay" = [0.0, 0.1] }\n')
+    grid = _file(
+        tmp_path, '\n[sweep]\ngrid = { "sensing.position_noise" = [0.0, 0.2] }\n', name="g.toml"
+    )
+    cases = [
+        (["A"], "is an autopilot test"),
+        ([str(ranged)], f"{ranged}: `sweep.ranges.sensing.delay` draws values in [0, 0.1]"),
+        (
+            [str(grid), "--set", "sensing.position_noise=0.5"],
+            f"{grid}: `--set sensing.position_noise`",
+        ),
+    ]
+    for argv, what in cases:
+        out = tmp_path / "out"
+        assert cli.main(["sweep", *argv, "--count", "2", "--out", str(out), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert what in err and len(err.strip().splitlines()) == 1, err
+        assert not out.exists()
+        if argv[0] != "A":
+            assert cli.main(["validate", *argv]) == 2
+            assert what in capsys.readouterr().err
+    assert cli.main(["validate", "A"]) == 0  # an autopilot test itself is fine
+
+
+def test_a_sweep_that_fails_before_its_first_chunk_leaves_no_folder(tmp_path, capsys):
+    """A random placement that fails for some seed: the error names the game and its seed,
+    and the folder made for the sweep is gone (an empty folder of the user's stays)."""
+    path = _file(tmp_path, duration=0.5)
+    argv = ["sweep", str(path), "--count", "200", "--quiet"]
+    argv += ["--set", "random.max_tries=1", "--set", "random.obstacles=11"]
+    out = tmp_path / "new"
+    assert cli.main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "could not place" in err and "seed " in err and "of grid point 0" in err
+    assert not out.exists()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert cli.main([*argv, "--out", str(empty)]) == 2
+    assert empty.is_dir() and not any(empty.iterdir())
+
+
+def test_infinite_grid_values_are_standard_json_and_resume(tmp_path, capsys):
+    """A grid of ``torque_limit = [inf, 3.0]`` (off, then on): sweep.json, summary.json and
+    robustness.json are standard JSON ("inf" for the infinity), and --resume reads it back."""
+    path = _file(tmp_path, '\n[sweep]\ngrid = { "actuation.torque_limit" = [inf, 3.0] }\n')
+    out = tmp_path / "sw"
+    argv = ["sweep", str(path), "--count", "2", "--out", str(out), "--quiet"]
+    assert cli.main(argv) == 0
+    assert _strict_json(out / "sweep.json")["grid"] == {"actuation.torque_limit": ["inf", 3.0]}
+    assert cli.main([*argv, "--resume"]) == 0  # the same sweep: nothing left to run
+    assert cli.main(["summarize", str(out)]) == 0
+    for name in ("summary.json", "robustness.json"):
+        _strict_json(out / "summary" / name)
+    assert load_results(out)["actuation_torque_limit"].tolist()[:2] == [np.inf, np.inf]
+
+
+def test_summarize_replaces_a_summary_folder_of_the_user_only_with_force(tmp_path, capsys):
+    path = _file(tmp_path)
+    out = tmp_path / "sw"
+    assert cli.main(["sweep", str(path), "--count", "2", "--out", str(out), "--quiet"]) == 0
+    (out / "summary").mkdir()
+    (out / "summary" / "mine.txt").write_text("x")
+    assert cli.main(["summarize", str(out)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert cli.main(["summarize", str(out), "--force"]) == 0
+    assert not (out / "summary" / "mine.txt").exists()
+
+
+def test_a_damaged_chunk_is_a_clean_error_for_summarize(tmp_path, capsys):
+    path = _file(tmp_path)
+    out = tmp_path / "sw"
+    assert cli.main(["sweep", str(path), "--count", "2", "--out", str(out), "--quiet"]) == 0
+    chunk = next((out / "chunks").glob("chunk-*.parquet"))
+    chunk.write_bytes(chunk.read_bytes()[:500])
+    assert cli.main(["summarize", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot read this chunk" in err and "--resume" in err
+    assert (
+        cli.main(["sweep", str(path), "--count", "2", "--out", str(out), "--quiet", "--resume"])
+        == 0
+    )
+    assert len(load_results(out)) == 2  # the damaged chunk was run again

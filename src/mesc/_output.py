@@ -2,7 +2,8 @@
 
 A folder is written into a temporary sibling (``.NAME.tmp-PID-XXXX``) and renamed into place
 at the end.  An existing folder is replaced only if mesc wrote it (it holds the marker file
-:data:`MARKER`) or the caller forces it; the current folder, its parents, the home folder
+:data:`MARKER`, which lists the files written) and holds nothing else (a file the user put
+there since), or the caller forces it; the current folder, its parents, the home folder
 and a folder holding the scenario being run are never replaced.  On any failure
 (``KeyboardInterrupt`` and the CLI's SIGTERM included) the temporary folder is removed.
 """
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import contextvars
 import datetime
+import math
 import os
 import platform
 import secrets
@@ -23,8 +25,52 @@ from pathlib import Path
 
 from .errors import OutputError
 
-#: Name of the file that marks a folder as written by mesc (safe to replace).
+#: Name of the file that marks a folder as written by mesc (safe to replace), and lists
+#: the files written, one per line after :data:`_FILES`.
 MARKER = ".mesc-output"
+_FILES = "files:"
+#: The HTML replay ``mesc replay FOLDER`` writes into a run folder (its first line).
+REPLAY_NAME = "replay.html"
+REPLAY_TAG = '<!DOCTYPE html><meta name="generator" content="mesc replay">'
+
+
+def _files_under(folder: Path) -> list[str]:
+    """The files under ``folder`` (relative POSIX paths, sorted), the marker left out."""
+    out = []
+    for root, _dirs, files in os.walk(folder):
+        for f in files:
+            rel = (Path(root) / f).relative_to(folder).as_posix()
+            if rel != MARKER:
+                out.append(rel)
+    return sorted(out)
+
+
+def is_replay(path: Path) -> bool:
+    """Whether ``path`` is a file ``mesc replay`` wrote (its first line is the tag)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            return f.read(len(REPLAY_TAG)) == REPLAY_TAG
+    except OSError:
+        return False
+
+
+def foreign_files(folder: Path) -> list[str]:
+    """The files of a folder mesc wrote that its marker does not list (a user's, put there
+    since), the replay ``mesc replay`` wrote into it excepted; empty for a marker without a
+    list (written before mesc kept one)."""
+    try:
+        lines = (folder / MARKER).read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        return []
+    if _FILES not in lines:
+        return []
+    listed = set(lines[lines.index(_FILES) + 1 :])
+    return [
+        f
+        for f in _files_under(folder)
+        if f not in listed and not (f == REPLAY_NAME and is_replay(folder / f))
+    ]
+
 
 _FORCE: contextvars.ContextVar[bool] = contextvars.ContextVar("mesc_force_replace", default=False)
 
@@ -112,7 +158,8 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
     empty, the current folder or one of its parents, the home folder or one of its parents,
     an existing top-level folder or mount point, a file or a symbolic link, a folder holding
     one of ``protect`` (the scenario being run); unless ``force``, also if it is an existing
-    folder that holds a sweep or that mesc did not write (no :data:`MARKER` file).
+    folder that holds a sweep, that mesc did not write (no :data:`MARKER` file) or that
+    holds files its marker does not list (:func:`foreign_files`).
     """
     text = str(out)
     if not text.strip():
@@ -165,6 +212,13 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
             raise OutputError(
                 f"`--out` {text!r} exists and was not written by mesc (no {MARKER} file); "
                 "choose a new folder, or pass --force to replace it"
+            )
+        extra = foreign_files(path) if names else []
+        if extra:
+            shown = ", ".join(extra[:3]) + (f" and {len(extra) - 3} more" if len(extra) > 3 else "")
+            raise OutputError(
+                f"`--out` {text!r} holds files mesc did not write ({shown}); move them, "
+                "choose a new folder, or pass --force to replace it with them"
             )
     return path
 
@@ -226,6 +280,10 @@ def atomic_folder(
             "This folder was written by mesc; mesc may replace it as a whole.\n"
         )
         yield tmp
+        (tmp / MARKER).write_text(
+            "This folder was written by mesc; mesc may replace it as a whole while it holds\n"
+            "only the files listed here.\n" + "\n".join([_FILES, *_files_under(tmp)]) + "\n"
+        )
         check_out(out, force=force, protect=protect)
         with critical():
             try:
@@ -247,6 +305,31 @@ def atomic_folder(
         shutil.rmtree(tmp, ignore_errors=True)
         _remove_empty(created)  # the parents this call created, if still empty
         raise
+
+
+def json_safe(obj):
+    """``obj`` (dicts, lists, numbers, text) as standard JSON can hold it: NaN as null, an
+    infinity as the text ``"inf"`` or ``"-inf"`` (Python would write bare ``NaN`` and
+    ``Infinity``, which other JSON readers refuse).  :func:`json_restored` undoes the
+    infinities."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    return obj
+
+
+def json_restored(obj):
+    """The inverse of :func:`json_safe` for the infinities (``"inf"``, ``"-inf"``)."""
+    if isinstance(obj, dict):
+        return {k: json_restored(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [json_restored(v) for v in obj]
+    if obj == "inf" or obj == "-inf":
+        return float(obj)
+    return obj
 
 
 def provenance(argv: Iterable[str] | None = None) -> dict[str, str]:

@@ -60,3 +60,14 @@ def at_most(name: str, value: float, limit: float, unit: str = "") -> float:
             f"(larger values are physically absurd and overflow the step), got {value!r}"
         )
     return value
+
+
+def distance_pair(name: str, value: Any) -> tuple[float, float]:
+    """``value`` as two positive finite distances (m), e.g. the encirclement tolerances."""
+    try:
+        pair = tuple(float(v) for v in value) if not isinstance(value, str) else ()
+    except (TypeError, ValueError):
+        pair = ()
+    if len(pair) != 2 or not all(math.isfinite(v) and v > 0 for v in pair):
+        raise ParameterError(f"`{name}` must be two positive distances (m), got {value!r}")
+    return pair[0], pair[1]

@@ -48,7 +48,10 @@ def _games(games: int, steps: int, controller: str = "modified", imperfect: bool
     sim = base.simulation.replace(duration=steps * base.simulation.dt, record_every=0)
     base = base.replace(simulation=sim, controller=base.controller.replace(kind=controller))
     if imperfect:
-        base = base.replace(**every_imperfection(base.simulation.dt))
+        tables = every_imperfection(base.simulation.dt)
+        if tables["sensing"].delay > sim.duration:  # (games of one step: a delay of one)
+            tables["sensing"] = tables["sensing"].replace(delay=sim.duration)
+        base = base.replace(**tables)
     return Batch.from_scenarios([base.realize(i) for i in range(games)])
 
 

@@ -10,6 +10,7 @@ import signal
 import sys
 import threading
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
 
 from ._output import command_line
@@ -57,7 +58,7 @@ def _build() -> argparse.ArgumentParser:
 
     out_help = (
         "output folder; an existing one is replaced as a whole at the end only if mesc wrote "
-        "it (or with --force)"
+        "it and it holds nothing else (or with --force)"
     )
     rep = command("reproduce", "reproduce the paper's experiments and write a report")
     rep.add_argument(
@@ -130,7 +131,12 @@ def _build() -> argparse.ArgumentParser:
     settings(val)
     rp = command("replay", "write the interactive HTML replay of a `mesc run` folder")
     rp.add_argument("folder", help="folder written by `mesc run` (holds trajectory.nc)")
-    rp.add_argument("--out", default=None, help="HTML file (default: FOLDER/replay.html)")
+    rp.add_argument(
+        "--out",
+        default=None,
+        help="HTML file (default: FOLDER/replay.html); an existing file is replaced only if "
+        "`mesc replay` wrote it",
+    )
     sw = command("sweep", "run many random games (Monte Carlo) into Parquet chunks")
     sw.add_argument(
         "scenario", help="scenario TOML file with a [random] section (and optionally [sweep])"
@@ -177,6 +183,11 @@ def _build() -> argparse.ArgumentParser:
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sm = command("summarize", "success rates, distance quantiles and figures of a sweep")
     sm.add_argument("folder", help="sweep folder written by `mesc sweep`")
+    sm.add_argument(
+        "--force",
+        action="store_true",
+        help="replace FOLDER/summary even if mesc did not write it (or it holds other files)",
+    )
     be = command("bench", "measure scenario-steps/s of the engine and the plain-Python loop")
     be.add_argument("--games", type=_positive, default=2000, help="games in the compiled batch")
     be.add_argument("--steps", type=_positive, default=4000, help="steps per game (dt = 5 ms)")
@@ -257,7 +268,8 @@ def _run(args: argparse.Namespace) -> int:
         settings=parse_settings(args.set), html=args.html, force=args.force,
     )  # fmt: skip
     if say:
-        say(f"wrote {args.out}/metrics.json, trajectory.nc and figures")
+        names = sorted(p.name for p in Path(args.out).iterdir() if not p.name.startswith("."))
+        say(f"wrote {args.out}/: {', '.join(names)}")
     return 0
 
 
@@ -273,10 +285,18 @@ def _validate(args: argparse.Namespace) -> int:
     from .scenario_file import dumps, shipped_names
     from .sweep import load_sweep_file, parse_settings
 
-    sc = load_with_settings(args.scenario, parse_settings(args.set))
+    settings = parse_settings(args.set)
+    sc = load_with_settings(args.scenario, settings)
     check_record_size(sc.realize())  # the draws must succeed, the record fit in memory
     if not isinstance(args.scenario, str) or args.scenario not in shipped_names():
-        load_sweep_file(args.scenario, count=1)  # a [sweep] table must name real parameters
+        import tomllib
+
+        from .scenario_file import read_text
+
+        # a [sweep] table must name real parameters, its ranges draw valid values, and
+        # --set must not set what it varies (an autopilot test is swept only if it asks)
+        if sc.kind != "autopilot" or "sweep" in tomllib.loads(read_text(args.scenario)):
+            load_sweep_file(args.scenario, count=1, settings=settings)
     if args.show:
         sys.stdout.write(dumps(sc))
     else:
@@ -377,7 +397,7 @@ def _sweep(args: argparse.Namespace) -> int:
 def _summarize(args: argparse.Namespace) -> int:
     from .summary import summarize
 
-    _, text = summarize(args.folder)
+    _, text = summarize(args.folder, force=args.force)
     print(text)
     print(f"(figures and summary.json in {args.folder}/summary)")
     return 0

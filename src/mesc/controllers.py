@@ -175,9 +175,10 @@ def get_controller(name: str, where: str = "controller.kind") -> ControllerKind:
         found = _from_entry_point(name)
         if found is not None:
             return found
+    aliases = ", ".join(f"{a!r} ({k!r})" for a, k in _ALIASES.items())
     raise ParameterError(
-        f"`{where}` must be a registered controller kind ({', '.join(map(repr, kinds()))}), "
-        f"got {name!r}"
+        f"`{where}` must be a registered controller kind ({', '.join(map(repr, kinds()))}) "
+        f"or an alias ({aliases}), got {name!r}"
     )
 
 

@@ -13,11 +13,13 @@ as a :class:`~mesc.errors.SimulationDivergedError` naming the robot and the time
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ._validate import distance_pair
 from .errors import ParameterError, SimulationDivergedError
 from .params import ROW
 from .stages import MIN_PE, MIN_PO, MIN_PP
@@ -190,6 +192,12 @@ def simulate(
         batch = Batch.from_scenarios([games])
     elif isinstance(games, Batch):
         batch = games
+    elif isinstance(games, str | os.PathLike) or not hasattr(games, "__iter__"):
+        raise ParameterError(
+            "`games` must be a mesc.Scenario, a list of them or a Batch, got "
+            f"{type(games).__name__} {games!r} (a file or a shipped game: mesc.load_scenario, "
+            "mesc.shipped)"
+        )
     else:
         batch = Batch.from_scenarios(list(games))
     if record_every is None:
@@ -200,21 +208,15 @@ def simulate(
         or record_every < 0
     ):
         raise ParameterError(f"`record_every` must be a non-negative integer, got {record_every!r}")
-    tol = np.asarray(encircle_tolerance, dtype=float)
-    if tol.shape != (2,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
-        raise ParameterError(
-            f"`encircle_tolerance` must be two positive distances (m), got {encircle_tolerance!r}"
-        )
+    tol = distance_pair("encircle_tolerance", encircle_tolerance)
     if block is not None and (
         isinstance(block, bool)
         or not isinstance(block, (int, np.integer))
         or not 1 <= block <= BLOCK
     ):
         raise ParameterError(f"`block` must be an integer in 1..{BLOCK}, got {block!r}")
-    out = run(
-        batch, record_every=int(record_every), tol=(float(tol[0]), float(tol[1])), block=block
-    )
-    result = Result(batch=batch, encircle_tolerance=(float(tol[0]), float(tol[1])), **out)
+    out = run(batch, record_every=int(record_every), tol=tol, block=block)
+    result = Result(batch=batch, encircle_tolerance=tol, **out)
     if check:
         result.check()
     return result

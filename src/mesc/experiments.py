@@ -8,6 +8,7 @@ the paper reports, keyed like ours.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,7 +111,9 @@ def table_iii(sc: Scenario | None = None) -> Schedule:
 def metrics_a(result: Result, b: int = 0) -> dict:
     """Experiment-A metrics of robot 0's tracking of its schedule (``kind = "autopilot"``).
 
-    Settling time and steady-state MSE per earth axis (:func:`step_response_metrics`).
+    Settling time and steady-state MSE per earth axis (:func:`step_response_metrics`);
+    None (``null`` in ``metrics.json``) where the game holds no segment to measure them on
+    (a game shorter than the schedule's first step on that axis).
     """
     st = result.states()
     t = result.t
@@ -118,8 +121,8 @@ def metrics_a(result: Result, b: int = 0) -> dict:
     out = {}
     for axis, key in ((0, "x"), (1, "y")):
         m = step_response_metrics(t, st["v" + key][b, :, 0], result.command[b, :, 0, axis], starts)
-        out[f"settling_time_{key}_s"] = m["settling_time_s"]
-        out[f"mse_{key}"] = m["mse"]
+        out[f"settling_time_{key}_s"] = m["settling_time_s"] if m["settling_times_s"] else None
+        out[f"mse_{key}"] = m["mse"] if math.isfinite(m["mse"]) else None
         out[f"settling_times_{key}_s"] = m["settling_times_s"]
     out["k_way"] = float(result.batch.params[b, ROW.k_way])
     out["model"] = result.model

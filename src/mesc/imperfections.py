@@ -386,7 +386,10 @@ def measure(S, W, n_p, n_e, k, full, measured):
                 S.bufvy[slot, e, ln] = W.mvy[e, ln]
             for ln in range(nl):
                 kd = np.int64(P[ROW.delay_samples, ln])
-                src = max(k - kd, 0) % depth
+                # on the game's clock: before t = delay its first sample (a restarted
+                # lane's buffer holds the last game's before W.k0; that sample may be
+                # the evader's command, which no start state gives)
+                src = max(k - kd, W.k0[ln]) % depth
                 W.mvx[e, ln] = S.bufvx[src, e, ln] if kd > 0 else S.bufvx[slot, e, ln]
                 W.mvy[e, ln] = S.bufvy[src, e, ln] if kd > 0 else S.bufvy[slot, e, ln]
         if W.imp[FLAG_VELOCITY_NOISE]:

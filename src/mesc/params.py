@@ -132,8 +132,9 @@ class AutopilotParams(_Params):
 
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "k3", "k4", "k_way"):
-            v.positive(f"autopilot.{name}", getattr(self, name))
-            v.at_most(f"autopilot.{name}", getattr(self, name), 1e6)
+            # (named as in a scenario file: the autopilot's gains are [controller] fields)
+            v.positive(f"controller.{name}", getattr(self, name))
+            v.at_most(f"controller.{name}", getattr(self, name), 1e6)
 
 
 @dataclass(frozen=True)

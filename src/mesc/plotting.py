@@ -273,7 +273,8 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
         ax.add_patch(plt.Circle(c, batch.obs_radius[b, k], color="0.35", zorder=2))
         if with_ranges:
             ax.add_patch(plt.Circle(c, dik, fill=False, ls="--", lw=0.7, color="0.6"))
-            ax.add_patch(plt.Circle(c, robs, fill=False, ls=":", lw=1.0, color="0.1"))
+            if math.isfinite(robs):  # (inf: every obstacle detected, no circle)
+                ax.add_patch(plt.Circle(c, robs, fill=False, ls=":", lw=1.0, color="0.1"))
         path = result.obstacles[b, result.t <= t_end + 1e-9, k]
         if len(path) and np.any(path != path[0]):  # as the motion stage moved it
             ax.plot(path[:, 0], path[:, 1], color="0.5", lw=0.8)
@@ -299,9 +300,10 @@ def _obstacle_handles(ax, result: Result, b: int, t_end: float, plt, with_ranges
         handles.append(
             Line2D([], [], ls="--", lw=0.7, color="0.6", label=f"safe distance δ_ik = {dik:g} m")
         )
-        handles.append(
-            Line2D([], [], ls=":", lw=1.0, color="0.1", label=f"detection r_obs = {robs:g} m")
-        )
+        if math.isfinite(robs):
+            handles.append(
+                Line2D([], [], ls=":", lw=1.0, color="0.1", label=f"detection r_obs = {robs:g} m")
+            )
     if moving:
         handles.append(Line2D([], [], color="0.5", lw=0.8, label="obstacle path"))
     return handles
@@ -790,7 +792,8 @@ def plot_distances(
         dik, robs = float(p[ROW.delta_ik]), float(p[ROW.r_obs])
         r_o = float(np.max(batch.obs_radius[b])) if batch.obs_pos.shape[1] else 0.0
         refs.append((dik, "--", "0.6", f"safe distance δ_ik = {dik:g} m"))
-        refs.append((robs, ":", "0.1", f"detection r_obs = {robs:g} m"))
+        if math.isfinite(robs):
+            refs.append((robs, ":", "0.1", f"detection r_obs = {robs:g} m"))
         refs.append(
             (r_o + body, ":", "tab:red", f"contact: obstacle radius + r_body = {r_o + body:g} m")
         )
@@ -999,9 +1002,10 @@ def animation_frames(
     n_o = batch.obs_pos.shape[1]
     ranges: tuple[tuple[float, str], ...] = ()
     if n_o:
-        ranges = (
-            (float(p[ROW.delta_ik]), f"δ_ik {float(p[ROW.delta_ik]):g} m"),
-            (float(p[ROW.r_obs]), f"r_obs {float(p[ROW.r_obs]):g} m"),
+        ranges = tuple(
+            (r, f"{name} {r:g} m")
+            for r, name in ((float(p[ROW.delta_ik]), "δ_ik"), (float(p[ROW.r_obs]), "r_obs"))
+            if math.isfinite(r)
         )
     if view == "fixed":
         pts = pos.reshape(-1, 2)

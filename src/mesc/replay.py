@@ -20,9 +20,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
+
+from ._output import REPLAY_TAG, is_replay
+from .errors import OutputError
 
 #: Default cap on frames embedded in a page.
 MAX_FRAMES = 4000
@@ -50,8 +54,9 @@ def _params(ds) -> dict:
     esc = sc.controller
     out.update(
         body=float(sc.robot.body_radius),
-        d_range=float(esc.d_range) if esc.kind != "standard" else None,
-        r_obs=float(esc.r_obs),
+        # an unbounded range (inf: every robot or obstacle seen) has no circle to draw
+        d_range=_finite(esc.d_range) if esc.kind != "standard" else None,
+        r_obs=_finite(esc.r_obs),
         delta_ik=float(esc.delta_ik),
         delta_it=float(esc.delta_it),
         delta_ij=float(esc.delta_ij),
@@ -59,6 +64,10 @@ def _params(ds) -> dict:
         autopilot=sc.kind == "autopilot",
     )
     return out
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
 
 
 def _curves(pos: np.ndarray, n_p: int, target, obs, obs_r) -> dict:
@@ -210,28 +219,54 @@ def write_replay(source, path: str | Path | None = None, *, max_frames: int = MA
         from .trajectory import load_trajectory
 
         ds = load_trajectory(src)
-        default = src.parent / "replay.html"
+        default, read = src.parent / "replay.html", src
     else:
-        ds, default = source, None
+        ds, default, read = source, None, None
     if path is None:
         if default is None:
             raise ParameterError("`path` is needed when the source is a dataset")
         path = default
+    path = Path(path)
+    _check_html_out(path, read)
     data = replay_data(ds, max_frames=max_frames)
     blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
-    html = _PAGE.replace("__TITLE__", _esc(f"mesc replay: {data['title']}")).replace(
-        "__DATA__", blob
+    html = (
+        _PAGE.replace("__TAG__", REPLAY_TAG)
+        .replace("__TITLE__", _esc(f"mesc replay: {data['title']}"))
+        .replace("__DATA__", blob)
     )
-    path = Path(path)
-    path.write_text(html, encoding="utf-8")
+    # written beside and renamed into place: an interrupted write leaves the old file
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(html, encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise OutputError(f"{str(path)!r}: cannot write the replay ({exc.strerror})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
+
+
+def _check_html_out(path: Path, source: Path | None) -> None:
+    """Refuse an output that is a folder, the trajectory read, or an existing file that
+    ``mesc replay`` did not write (a user's file is never replaced)."""
+    if path.is_dir():
+        raise OutputError(f"`--out` {str(path)!r} is a folder; name the HTML file to write")
+    if source is not None and path.exists() and path.resolve() == source.resolve():
+        raise OutputError(f"`--out` {str(path)!r} is the trajectory being replayed")
+    if path.is_symlink():
+        raise OutputError(f"`--out` {str(path)!r} is a symbolic link; name the file itself")
+    if path.exists() and not is_replay(path):
+        raise OutputError(
+            f"`--out` {str(path)!r} exists and is not a replay mesc wrote; choose a new file"
+        )
 
 
 def _esc(s: str) -> str:
     return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
-_PAGE = r"""<!DOCTYPE html>
+_PAGE = r"""__TAG__
 <html lang="en"><head><meta charset="utf-8">
 <title>__TITLE__</title>
 <style>
@@ -425,7 +460,8 @@ else for (let r = 0; r < NP; r++) html += sw(D.colors[r], D.names[r]);
 for (let r = NP; r < Math.min(R, NP + 6); r++) html += sw(D.colors[r], D.names[r] + " (diamond)");
 if (R > NP + 6) html += "<span>... " + (R - NP) + " evaders</span>";
 if (D.obstacles) html += '<br><span><i class="sw" style="background:#666"></i>obstacle</span>' +
-  '<span style="color:#999">- - safe distance ' + P.delta_ik + ' m</span><span style="color:#333">··· detection ' + P.r_obs + " m</span>";
+  '<span style="color:#999">- - safe distance ' + P.delta_ik + ' m</span>' +
+  (P.r_obs ? '<span style="color:#333">··· detection ' + P.r_obs + " m</span>" : "");
 if (P.d_range && NP) html += "<br><span>thin circle: sensing range " + P.d_range + " m</span>";
 lg.innerHTML = html;
 // ---- hover

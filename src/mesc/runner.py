@@ -130,7 +130,8 @@ def run_to_folder(
     html: bool = False,
     force: bool = False,
 ) -> dict:
-    """Run one game and write ``metrics.json``, ``trajectory.nc``, ``scenario.toml``, figures.
+    """Run one game and write ``metrics.json``, ``trajectory.nc``, ``scenario.toml``, figures
+    (only the first and the last with ``simulation.record_every = 0``).
 
     ``scenario.toml`` is the concrete game that ran (random draws filled in), so
     ``mesc run DIR/scenario.toml`` repeats it exactly.  ``settings`` overrides any field
@@ -152,6 +153,12 @@ def run_to_folder(
         protect.append(Path(scenario))
     game = sc.realize(seed)
     check_record_size(game)
+    recorded = game.simulation.record_every > 0
+    if not recorded and (animate or html):
+        raise ParameterError(
+            "`simulation.record_every` = 0 records no trajectory, which "
+            f"{'--animate' if animate else '--html'} draws; set it to 1 or more"
+        )
     with atomic_folder(out, force=force, protect=protect) as tmp:
         say(f"running {describe(game)}")
         compile_note(progress, (game.controller.kind,))
@@ -161,6 +168,9 @@ def run_to_folder(
             json.dumps(_jsonable(metrics), indent=2, allow_nan=False) + "\n"
         )
         (tmp / "scenario.toml").write_text(dumps(game))
+        if not recorded:  # the metrics are online: they need no recording
+            say("no trajectory recorded (simulation.record_every = 0): no trajectory.nc, figures")
+            return metrics
         say("writing trajectory.nc")
         ds = to_dataset(result, 0, game, metrics)
         save_dataset(ds, tmp / "trajectory.nc", provenance())

@@ -278,8 +278,8 @@ def _controller(ctx: _Ctx, table: Any):
             raise ScenarioError(
                 f"{ctx.source}: `controller.{key}` is a parameter of controller kind "
                 f"{', '.join(map(repr, others))}, not of {kind!r}; remove it, or set "
-                "`controller.kind` to that kind (since mesc 0.2 a kind's own parameters are "
-                "accepted with that kind only)"
+                "`controller.kind` to that kind (a kind's own parameters are accepted with "
+                "that kind only)"
             )
     ctx.keys(ctl, _ESC | _AP | own, "controller")
     options = _from_table(

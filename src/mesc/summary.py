@@ -317,14 +317,17 @@ def robustness_figures(curves: list[dict], folder: Path, note: str | None = None
     return names
 
 
-def summarize(out: str | Path, write: bool = True) -> tuple[list[dict], str]:
-    """Summarize a sweep folder; with ``write``, add ``summary/summary.json``, ``.md``, figures."""
+def summarize(out: str | Path, write: bool = True, force: bool = False) -> tuple[list[dict], str]:
+    """Summarize a sweep folder; with ``write``, add ``summary/summary.json``, ``.md``, figures
+    (replacing a ``summary`` folder mesc wrote; any other, or one holding other files, only
+    with ``force``)."""
+    from ._output import json_restored, json_safe
     from .errors import MescError
     from .sweep import MANIFEST, SweepSpec, column_name, load_results
 
     out = Path(out)
     try:
-        manifest = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+        manifest = json_restored(json.loads((out / MANIFEST).read_text(encoding="utf-8")))
     except FileNotFoundError:
         raise MescError(f"{str(out)!r} is not a sweep folder (no {MANIFEST})") from None
     except (OSError, ValueError) as exc:
@@ -356,11 +359,15 @@ def summarize(out: str | Path, write: bool = True) -> tuple[list[dict], str]:
             p.name in ("summary.json", "summary.md", "robustness.json") or p.suffix == ".png"
             for p in old.iterdir()
         )
-        with force_replace(ours), atomic_folder(old) as tmp:
-            (tmp / "summary.json").write_text(json.dumps(summaries, indent=1) + "\n")
+        with force_replace(ours or force), atomic_folder(old) as tmp:
+            (tmp / "summary.json").write_text(
+                json.dumps(json_safe(summaries), indent=1, allow_nan=False) + "\n"
+            )
             figs = summary_figures(df, group_by, tmp, note)
             if curves:
-                (tmp / "robustness.json").write_text(json.dumps(curves, indent=1) + "\n")
+                (tmp / "robustness.json").write_text(
+                    json.dumps(json_safe(curves), indent=1, allow_nan=False) + "\n"
+                )
                 figs += robustness_figures(curves, tmp, note)
             (tmp / "summary.md").write_text(
                 text + "\n" + "\n".join(f"![{f}]({f})" for f in figs) + "\n"

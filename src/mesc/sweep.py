@@ -62,23 +62,31 @@ def apply_setting(sc: Scenario, key: str, value: Any) -> Scenario:
     from .controllers import get_controller
     from .scenario_file import _AP, _ESC
 
+    own = {f.name for f in fields(sc.controller.options)}
+
+    def known_of(section: str) -> set[str]:
+        if section == "robot":
+            return set(sc.robot.to_dict())
+        if section in IMPERFECTIONS:
+            return {f.name for f in fields(IMPERFECTIONS[section][0])}
+        return set(_AP) | set(_ESC) | own
+
     section, _, name = key.partition(".")
     if section not in VARIABLE_SECTIONS or not name:
         close = difflib.get_close_matches(section, VARIABLE_SECTIONS, n=1)
-        hint = f"; did you mean `{close[0]}.{name}`?" if close and name else ""
+        # a section spelled wrong, not another section's field of the same name
+        hint = (
+            f"; did you mean `{close[0]}.{name}`?"
+            if close and name and name in known_of(close[0])
+            else ""
+        )
         raise ParameterError(
             f"`{key}` cannot be varied per game; expected "
             f"{', '.join(s + '.<field>' for s in VARIABLE_SECTIONS)}{hint}"
         )
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise ParameterError(f"`{key}` must be a number, got {value!r}")
-    own = {f.name for f in fields(sc.controller.options)}
-    if section == "robot":
-        known = set(sc.robot.to_dict())
-    elif section in IMPERFECTIONS:
-        known = {f.name for f in fields(IMPERFECTIONS[section][0])}
-    else:
-        known = set(_AP) | set(_ESC) | own
+    known = known_of(section)
     if name not in known:
         close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
         hint = (
@@ -184,6 +192,11 @@ class SweepSpec:
                 f"`encircle_tolerance` (--tol-pe, --tol-pp) must be two positive distances (m), "
                 f"got {tol!r}"
             )
+        if self.scenario.kind == "autopilot":
+            raise ParameterError(
+                f"a sweep runs pursuit-evasion games, and {self.scenario.name!r} is an "
+                'autopilot test (kind = "autopilot", experiment A): run it with `mesc run`'
+            )
         for key, values in self.grid.items():
             if not isinstance(values, list) or not values:
                 raise ParameterError(f"`sweep.grid.{key}` must be a non-empty list, got {values!r}")
@@ -199,8 +212,20 @@ class SweepSpec:
                 raise ParameterError(
                     f"`sweep.ranges.{key}` must be [low, high] with low <= high, got {bounds!r}"
                 )
-            apply_setting(self.scenario, key, float(bounds[0]))
-            apply_setting(self.scenario, key, float(bounds[1]))
+            lo, hi = float(bounds[0]), float(bounds[1])
+            apply_setting(self.scenario, key, lo)
+            apply_setting(self.scenario, key, hi)
+            # a value between them, as a draw gives (a field of discrete values, such as
+            # sensing.delay in multiples of dt, cannot be drawn from a range)
+            inner = lo + (hi - lo) * (math.sqrt(2.0) - 1.0)
+            if hi > lo:
+                try:
+                    apply_setting(self.scenario, key, inner)
+                except (ParameterError, ScenarioError) as exc:
+                    raise ParameterError(
+                        f"`sweep.ranges.{key}` draws values in [{lo:g}, {hi:g}], and a value "
+                        f"between them is refused ({exc}); list the values in `sweep.grid`"
+                    ) from None
         names = [column_name(k) for k in list(self.grid) + list(self.ranges)]
         if len(set(names)) != len(names):
             raise ParameterError("a parameter is both in `sweep.grid` and `sweep.ranges`")
@@ -273,11 +298,23 @@ def sweep_plugins(spec: SweepSpec) -> tuple[list[str], list[str]]:
     return names, strategies
 
 
+def _game_of_row(spec: SweepSpec, row: int) -> tuple[Scenario, dict[str, Any]]:
+    """:meth:`SweepSpec.game`, an error naming the game (its row, grid point and seed)."""
+    try:
+        return spec.game(row)
+    except (ParameterError, ScenarioError) as exc:
+        seed = game_seed(spec.seed, row % spec.count)
+        raise ScenarioError(
+            f"game {row % spec.count} of grid point {row // spec.count} (row {row}, seed "
+            f"{seed}): {exc}"
+        ) from None
+
+
 def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
     """Simulate a block of rows; return the table columns (one entry per game)."""
     from .engine import simulate
 
-    games, values = zip(*(spec.game(r) for r in rows), strict=True)
+    games, values = zip(*(_game_of_row(spec, r) for r in rows), strict=True)
     res = simulate(
         Batch.from_scenarios(list(games)),
         record_every=0,
@@ -502,9 +539,10 @@ def is_identical(spec: SweepSpec) -> bool:
     return g0 == g1
 
 
-def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> None:
-    """Check ``out`` against ``spec`` (resume) or create it with its manifest."""
-    from ._output import MARKER, check_out, provenance
+def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> str:
+    """Check ``out`` against ``spec`` (resume) or create it with its manifest; returns
+    "new" or "empty" (it was an empty folder) when it was made now, else ""."""
+    from ._output import MARKER, check_out, json_restored, json_safe, provenance
 
     empty = out.is_dir() and not out.is_symlink() and not any(out.iterdir())
     if (out.exists() or out.is_symlink()) and not (empty and not resume):
@@ -520,7 +558,7 @@ def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> Non
                 f"`--out` {str(out)!r} holds a sweep; use --resume to continue it or choose a new folder"
             )
         try:
-            old = json.loads(man.read_text(encoding="utf-8"))
+            old = json_restored(json.loads(man.read_text(encoding="utf-8")))
         except (OSError, ValueError) as exc:
             raise OutputError(f"{str(man)!r}: cannot read the sweep manifest ({exc})") from None
         diffs = manifest_differences(old, manifest) if isinstance(old, dict) else ["everything"]
@@ -531,7 +569,7 @@ def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> Non
                 + (f" and {len(diffs) - 5} more" if len(diffs) > 5 else "")
             )
         (out / "chunks").mkdir(exist_ok=True)
-        return
+        return ""
     if resume:
         raise OutputError(
             f"`--resume`: {str(out)!r} does not exist, so there is nothing to resume "
@@ -545,8 +583,10 @@ def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> Non
         (tmp / "chunks").mkdir()
         (tmp / MARKER).write_text("This folder was written by mesc sweep.\n")
         data = {**manifest, "provenance": provenance()}
-        _write_atomic(tmp / MANIFEST, (json.dumps(data, indent=1) + "\n").encode())
-        tmp.rename(out)
+        text = json.dumps(json_safe(data), indent=1, allow_nan=False)
+        _write_atomic(tmp / MANIFEST, (text + "\n").encode())
+        tmp.rename(out)  # (over the user's empty folder, if that was it)
+        return "empty" if empty else "new"
     except BaseException as exc:
         import shutil
 
@@ -637,8 +677,9 @@ def run_sweep(
             raise MescError(
                 f"`--scheduler`: cannot reach the Dask scheduler at {scheduler!r} ({exc})"
             ) from None
+    created = ""
     try:
-        _open_sweep(out, spec, manifest, resume)
+        created = _open_sweep(out, spec, manifest, resume)
         n_chunks = math.ceil(spec.total / spec.chunk_size)
         for stale in (out / "chunks").glob(".chunk-*.tmp-*"):
             stale.unlink()
@@ -687,10 +728,34 @@ def run_sweep(
         else:
             for c, lo, hi in blocks():
                 finished((c, lo, hi), run_rows(manifest, lo, hi))
+    except Exception:
+        # an error before the first chunk (a game that cannot be drawn, a blow-up of the
+        # engine): the folder made now holds nothing to resume, so it goes (an interrupt
+        # keeps it, and says so)
+        if created and not any((out / "chunks").glob("chunk-*")):
+            _remove_sweep_folder(out, keep=created == "empty")
+        raise
     finally:
         if client is not None:
             client.close()
     return out
+
+
+def _remove_sweep_folder(out: Path, keep: bool) -> None:
+    """Remove a sweep folder this run made, which holds only its manifest and marker
+    (``keep``: the folder itself stays, empty as the user made it)."""
+    from ._output import MARKER
+
+    for name in (MANIFEST, MARKER):
+        (out / name).unlink(missing_ok=True)
+    for stale in (out / "chunks").glob(".chunk-*"):
+        stale.unlink(missing_ok=True)
+    try:
+        (out / "chunks").rmdir()
+        if not keep:
+            out.rmdir()
+    except OSError:
+        pass  # something else is there now: leave it
 
 
 def _run_dask(
@@ -811,7 +876,16 @@ def load_results(out: str | Path):
     files = sorted((out / "chunks").glob("chunk-*.parquet"))
     if not files:
         raise MescError(f"{out}: no sweep results (no chunks/chunk-*.parquet)")
-    df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    tables = []
+    for f in files:
+        try:
+            tables.append(pd.read_parquet(f))
+        except Exception as exc:  # pyarrow's errors of a damaged file have no common base
+            raise MescError(
+                f"{str(f)!r}: cannot read this chunk ({type(exc).__name__}: {exc}); "
+                "`mesc sweep ... --resume` runs a damaged chunk again"
+            ) from None
+    df = pd.concat(tables, ignore_index=True)
     return df.sort_values("row").reset_index(drop=True)
 
 
@@ -836,10 +910,21 @@ def load_sweep_file(
     if p.exists():
         table = tomllib.loads(read_text(p)).get("sweep")
     grid, ranges = parse_sweep_table(table, str(path))
+    varied = {
+        column_name(k): (name, k) for name, t in (("grid", grid), ("ranges", ranges)) for k in t
+    }
+    for key in settings or {}:
+        if column_name(key) in varied:
+            name, k = varied[column_name(key)]
+            raise ScenarioError(
+                f"{path}: `--set {key}` sets a parameter that `sweep.{name}.{k}` varies "
+                "(the sweep would not use it); drop one of them"
+            )
     try:
         return SweepSpec(sc, grid=grid, ranges=ranges, **options)
-    except ParameterError as exc:
-        raise ScenarioError(f"{path}: {exc}") from None
+    except (ParameterError, ScenarioError) as exc:
+        text = str(exc)
+        raise ScenarioError(text if text.startswith(f"{path}:") else f"{path}: {text}") from None
 
 
 def parse_sweep_table(table: Any, source: str) -> tuple[dict, dict]:

@@ -335,6 +335,12 @@ class Scenario:
                 f"`sensing.delay` must be a multiple of simulation.dt ({dt:g} s), got "
                 f"{self.sensing.delay!r} (nearest: {steps * dt:g})"
             )
+        if self.sensing.delay > self.simulation.duration:
+            # (its buffers keep delay / dt samples of every position: refused, not allocated)
+            raise ScenarioError(
+                f"`sensing.delay` must be at most simulation.duration ({self.simulation.duration:g}"
+                f" s; a longer delay measures only the start), got {self.sensing.delay!r}"
+            )
         if self.kind == "game" and not self.pursuers:
             raise ScenarioError("`pursuers` must hold at least one pursuer in a game, got none")
         for i, p in enumerate(self.pursuers):
@@ -563,6 +569,12 @@ class Batch:
 
         if not scenarios:
             raise ScenarioError("a batch needs at least one scenario, got none")
+        for b, sc in enumerate(scenarios):
+            if not isinstance(sc, Scenario):
+                raise ScenarioError(
+                    f"scenario {b} of a batch must be a mesc.Scenario, got {type(sc).__name__} "
+                    f"{sc!r}"
+                )
         scenarios = [sc.realize() for sc in scenarios]
         first = scenarios[0]
         shape = (len(first.pursuers), len(first.evaders), len(first.obstacles))

@@ -39,6 +39,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._jit import jit, n_lanes
+from .._validate import distance_pair
 from ..driver import Stepper, compiled, games_of
 from ..errors import ParameterError
 from ..imperfections import FLAG_POSITION, FLAG_VELOCITY, measure, unmeasure
@@ -149,6 +150,8 @@ class GameBatch:
         Control samples of ``dt`` (5 ms in the paper's games) per step, the command held.
     max_cycles : int, optional
         Steps after which a game is truncated (default: the scenario's duration in steps).
+        A random walk is drawn for the longer of the scenario's duration and ``max_cycles``
+        steps (the template's ``simulation.duration`` is then the latter).
     length_scale : float
         The distance (m) of the bounded observations and of the formation reward.
     rewards : Rewards, optional
@@ -201,6 +204,11 @@ class GameBatch:
             if max_cycles is not None
             else max(1, math.ceil(sc.simulation.n_steps / self.frame_skip))
         )
+        horizon = self.max_cycles * self.step_s
+        if sc.draws_motions and horizon > sc.simulation.duration:
+            # a random walk is drawn for the game's duration: draw it for the whole episode
+            # (a walk that ended would leave the mover on its last leg)
+            self.template = sc = sc.replace(simulation=sc.simulation.replace(duration=horizon))
         self.length_scale = float(length_scale)
         self.rewards = Rewards() if rewards is None else rewards
         if not isinstance(self.rewards, Rewards):
@@ -210,7 +218,7 @@ class GameBatch:
         self.terminate_on_encircle = bool(terminate_on_encircle)
         self.terminate_on_collision = bool(terminate_on_collision)
         self.evader_sight2 = float(evader_sight) ** 2
-        self.tol = (float(encircle_tolerance[0]), float(encircle_tolerance[1]))
+        self.tol = distance_pair("encircle_tolerance", encircle_tolerance)
         self.n_p, self.n_e = len(sc.pursuers), len(sc.evaders)
         self.n_o = len(sc.obstacles) + (sc.random.obstacles if sc.random else 0)
         self.n_r = self.n_p + self.n_e
@@ -316,10 +324,14 @@ class GameBatch:
     def reset_lanes(self, lanes, seeds) -> None:
         """Restart the games of ``lanes`` with the games of ``seeds``, at the block's sample."""
         st = self._st
-        lanes = np.asarray(lanes, dtype=np.int64).reshape(-1)
+        lanes = lane_indices(lanes, self.num_envs)
         if lanes.size == 0:
             return
         seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
+        if seeds.shape != lanes.shape:
+            raise ParameterError(
+                f"`seeds` must hold one seed per lane ({lanes.size}), got {seeds.shape[0]}"
+            )
         sub = self._games_of(seeds)
         k = st.k
         t0 = k * self.dt
@@ -573,11 +585,12 @@ def _sense_now(S, W, n_p, n_e, full, measured, x, y, ox, oy, vx, vy):
 @jit
 def _start_sensors(S, W, n_p, full):
     """The sensors of games that start at a later sample of the block (restarted lanes,
-    ``S`` their block) as a game's at sample 0: the delay buffers hold the positions and
-    the evaders' velocities at the start (what a game measures before ``t = delay``;
-    where the controller feeds forward the evader's command, the start velocity stands
-    in for the command before the start), the holds the first measurement without its
-    noise (overwritten at the game's first sample, which never drops out)."""
+    ``S`` their block) as a game's at sample 0: the positions' delay buffer holds the
+    positions at the start (what a game measures before ``t = delay``), the holds the
+    first measurement without its noise (overwritten at the game's first sample, which
+    never drops out).  (The evaders' delayed feed-forward reads its buffer on the game's
+    own clock, :func:`mesc.imperfections.measure`: before ``t = delay`` the game's first
+    sample, whether the evader's velocity or its command.)"""
     depth, n_r, nl = S.bufx.shape[0], S.x.shape[0], n_lanes(S.x)
     for ln in range(nl):
         for j in range(S.hx.shape[0]):
@@ -593,9 +606,6 @@ def _start_sensors(S, W, n_p, full):
             vx, vy = earth_velocity(
                 S.th[r, ln], S.q3[r, ln], S.q4[r, ln], W.P[ROW.axle_offset, ln], full
             )
-            for d in range(depth):
-                S.bufvx[d, e, ln] = vx
-                S.bufvy[d, e, ln] = vy
             S.hvx[e, ln] = vx
             S.hvy[e, ln] = vy
 
@@ -682,18 +692,23 @@ def scale_actions(a, vmax, out):
     return True
 
 
-def actions_as_commands(actions, vmax: float, out: np.ndarray) -> bool:
+def actions_as_commands(actions, vmax: float, out: np.ndarray) -> str:
     """The environments' actions ``(B, 2)`` in [-1, 1] (an array, a list or a torch
     tensor) as velocity commands (m/s) into ``out`` (B, 2), by :func:`scale_actions`:
-    float32 actions as they come (the action space's dtype), any other as float64.  False,
-    with nothing written, unless the actions are ``B x 2`` finite numbers."""
+    float32 actions as they come (the action space's dtype), any other as float64.  Returns
+    ``""``, or what is wrong (nothing written) unless the actions are ``B x 2`` finite
+    numbers: "got shape ...", "got a non-finite value"."""
     if hasattr(actions, "detach"):  # a torch tensor
         actions = actions.detach().cpu().numpy()
     a = np.asarray(actions)
+    nb = out.shape[0]
+    if a.shape != (nb, 2):
+        return f"got shape {a.shape}"
+    if not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+        return f"got {a.dtype} values"
     if a.dtype != np.float32:
         a = a.astype(np.float64, copy=False)
-    nb = out.shape[0]
-    return a.size == 2 * nb and bool(scale_actions(a.reshape(nb, 2), vmax, out))
+    return "" if scale_actions(a, vmax, out) else "got a non-finite value"
 
 
 @jit
@@ -709,6 +724,21 @@ def _flags(last_out, active, contact_t, t_now, steps, tick, encircled, captured,
         captured[b] = math.isfinite(contact_t[1, b])
         collided[b] = math.isfinite(contact_t[0, b]) or math.isfinite(contact_t[2, b])
         diverged[b] = not active[b]
+
+
+def lane_indices(lanes, n: int) -> np.ndarray:
+    """``lanes`` (an int or a sequence of ints) as distinct game indices ``0 <= b < n``
+    (int64); a ParameterError naming what is wrong otherwise."""
+    arr = np.asarray(lanes).reshape(-1)
+    if arr.size and not np.issubdtype(arr.dtype, np.integer):
+        raise ParameterError(f"`lanes` must be game indices (integers), got {lanes!r}")
+    arr = arr.astype(np.int64)
+    bad = arr[(arr < 0) | (arr >= n)]
+    if bad.size:
+        raise ParameterError(f"`lanes` must be game indices below {n}, got {int(bad[0])}")
+    if np.unique(arr).size != arr.size:
+        raise ParameterError(f"`lanes` must be distinct, got {arr.tolist()}")
+    return arr
 
 
 def _count(n) -> bool:

@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from ..errors import ParameterError
-from .batched import GameBatch
+from .batched import GameBatch, lane_indices
 
 #: Game seeds are drawn below this bound (as the single environments draw them).
 SEED_BOUND = 2**31 - 1
@@ -58,6 +58,11 @@ def lane_seeds(seed, n: int) -> list[int | None]:
         if seed < 0:
             raise ParameterError(f"`seed` must be non-negative, got {seed!r}")
         return [int(seed) + i for i in range(n)]
+    if isinstance(seed, str | bytes) or not hasattr(seed, "__iter__"):
+        raise ParameterError(
+            f"`seed` must be None, a non-negative integer or a sequence of {n} of them, "
+            f"got {seed!r}"
+        )
     seeds = list(seed)
     if len(seeds) != n:
         raise ParameterError(f"`seed` must hold {n} seeds (one per game), got {len(seeds)}")
@@ -111,7 +116,7 @@ class Lanes:
 
     def reset_at(self, lanes, seed=None) -> None:
         """Restart the games of ``lanes`` now (``seed``: as :func:`lane_seeds`)."""
-        lanes = np.asarray(lanes, dtype=np.int64).reshape(-1)
+        lanes = lane_indices(lanes, self.batch.num_envs)
         per = lane_seeds(seed, lanes.size)
         games = [self._game_seed(int(b), per[i]) for i, b in enumerate(lanes)]
         self.batch.reset_lanes(lanes, games)

@@ -172,10 +172,10 @@ class BatchedParallelEnv:
         for i, a in enumerate(self.possible_agents):
             if a not in actions:
                 continue
-            if not actions_as_commands(actions[a], self.game.vmax, u[:, i]):
+            wrong = actions_as_commands(actions[a], self.game.vmax, u[:, i])
+            if wrong:
                 raise ParameterError(
-                    f"action of {a} must be {self.num_envs} x 2 finite numbers in [-1, 1], "
-                    f"got shape {tuple(np.shape(actions[a]))}"
+                    f"action of {a} must be {self.num_envs} x 2 finite numbers in [-1, 1], {wrong}"
                 )
         unknown = set(actions) - set(self.possible_agents)
         if unknown:

@@ -50,8 +50,8 @@ def with_opponent(sc: Scenario, role: str, opponent: str | None) -> Scenario:
 
         kind = get_controller(opponent, where="opponent").name
         return sc.replace(controller=sc.controller.replace(kind=kind))
-    from ..evaders import Flee, RandomWalk
-    from ..world import Evader
+    from ..evaders import Flee, RandomWalk, strategy_of
+    from ..world import Evader, Schedule
 
     vmax = sc.robot.speed_limit if math.isfinite(sc.robot.speed_limit) else 2.5
     strategies = {
@@ -63,10 +63,15 @@ def with_opponent(sc: Scenario, role: str, opponent: str | None) -> Scenario:
             f"`opponent` of a pursuer learner must be one of {sorted(strategies)} or None, "
             f"got {opponent!r}"
         )
-    evaders = tuple(
-        Evader(e.position, e.motion, e.heading, e.speed, strategies[opponent]()) for e in sc.evaders
-    )
-    return sc.replace(evaders=evaders)
+    evaders = []
+    for e in sc.evaders:
+        strategy = strategies[opponent]()
+        # a strategy that sets the velocity itself (the random walk) takes no schedule
+        spec = strategy_of(strategy)
+        uses = spec is not None and spec.uses_motion
+        motion = e.motion if uses else Schedule.constant((0.0, 0.0))
+        evaders.append(Evader(e.position, motion, e.heading, e.speed, strategy))
+    return sc.replace(evaders=tuple(evaders))
 
 
 def learner_index(sc: Scenario, role: str, learner: int) -> int:
@@ -177,10 +182,10 @@ class PursuitVectorEnv(VectorEnv):
 
     def _scaled(self, actions, out) -> None:
         """Actions ``(B, 2)`` in [-1, 1] as velocity commands (m/s) into ``out`` (B, 2)."""
-        if not actions_as_commands(actions, self.game.vmax, out):
+        wrong = actions_as_commands(actions, self.game.vmax, out)
+        if wrong:
             raise ParameterError(
-                f"actions must be {self.num_envs} x 2 finite numbers in [-1, 1], got shape "
-                f"{np.shape(actions)}"
+                f"actions must be {self.num_envs} x 2 finite numbers in [-1, 1], {wrong}"
             )
 
     def commands(self, actions) -> np.ndarray:
