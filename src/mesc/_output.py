@@ -321,6 +321,28 @@ def json_safe(obj):
     return obj
 
 
+def json_text(obj, indent: int = 1) -> str:
+    """``obj`` as standard JSON text (:func:`json_safe`: no bare ``NaN``/``Infinity``)."""
+    import json
+
+    return json.dumps(json_safe(obj), indent=indent, allow_nan=False)
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary sibling renamed into place (synced
+    first): an interrupted write leaves the old file, or none, never half of one."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def json_restored(obj):
     """The inverse of :func:`json_safe` for the infinities (``"inf"``, ``"-inf"``)."""
     if isinstance(obj, dict):

@@ -20,12 +20,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
-from ._output import REPLAY_TAG, is_replay
+from ._output import REPLAY_TAG, is_replay, write_atomic
 from .errors import OutputError
 
 #: Default cap on frames embedded in a page.
@@ -235,15 +234,10 @@ def write_replay(source, path: str | Path | None = None, *, max_frames: int = MA
         .replace("__TITLE__", _esc(f"mesc replay: {data['title']}"))
         .replace("__DATA__", blob)
     )
-    # written beside and renamed into place: an interrupted write leaves the old file
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        tmp.write_text(html, encoding="utf-8")
-        os.replace(tmp, path)
+        write_atomic(path, html.encode("utf-8"))
     except OSError as exc:
         raise OutputError(f"{str(path)!r}: cannot write the replay ({exc.strerror})") from None
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 

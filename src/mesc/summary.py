@@ -321,7 +321,7 @@ def summarize(out: str | Path, write: bool = True, force: bool = False) -> tuple
     """Summarize a sweep folder; with ``write``, add ``summary/summary.json``, ``.md``, figures
     (replacing a ``summary`` folder mesc wrote; any other, or one holding other files, only
     with ``force``)."""
-    from ._output import json_restored, json_safe
+    from ._output import json_restored, json_text
     from .errors import MescError
     from .sweep import MANIFEST, SweepSpec, column_name, load_results
 
@@ -360,14 +360,10 @@ def summarize(out: str | Path, write: bool = True, force: bool = False) -> tuple
             for p in old.iterdir()
         )
         with force_replace(ours or force), atomic_folder(old) as tmp:
-            (tmp / "summary.json").write_text(
-                json.dumps(json_safe(summaries), indent=1, allow_nan=False) + "\n"
-            )
+            (tmp / "summary.json").write_text(json_text(summaries) + "\n")
             figs = summary_figures(df, group_by, tmp, note)
             if curves:
-                (tmp / "robustness.json").write_text(
-                    json.dumps(json_safe(curves), indent=1, allow_nan=False) + "\n"
-                )
+                (tmp / "robustness.json").write_text(json_text(curves) + "\n")
                 figs += robustness_figures(curves, tmp, note)
             (tmp / "summary.md").write_text(
                 text + "\n" + "\n".join(f"![{f}]({f})" for f in figs) + "\n"

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ._output import write_atomic
 from .errors import MescError, OutputError, ParameterError, ScenarioError
 from .params import ROW
 from .scenario_file import IMPERFECTIONS, dumps, loads
@@ -217,10 +218,9 @@ class SweepSpec:
             apply_setting(self.scenario, key, hi)
             # a value between them, as a draw gives (a field of discrete values, such as
             # sensing.delay in multiples of dt, cannot be drawn from a range)
-            inner = lo + (hi - lo) * (math.sqrt(2.0) - 1.0)
             if hi > lo:
                 try:
-                    apply_setting(self.scenario, key, inner)
+                    apply_setting(self.scenario, key, lo + (hi - lo) * (math.sqrt(2.0) - 1.0))
                 except (ParameterError, ScenarioError) as exc:
                     raise ParameterError(
                         f"`sweep.ranges.{key}` draws values in [{lo:g}, {hi:g}], and a value "
@@ -418,19 +418,6 @@ def _chunk_path(out: Path, chunk: int) -> Path:
     return out / "chunks" / f"chunk-{chunk:06d}.parquet"
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def _done_chunks(out: Path, n_chunks: int) -> set[int]:
     import pyarrow.parquet as pq
 
@@ -542,7 +529,7 @@ def is_identical(spec: SweepSpec) -> bool:
 def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> str:
     """Check ``out`` against ``spec`` (resume) or create it with its manifest; returns
     "new" or "empty" (it was an empty folder) when it was made now, else ""."""
-    from ._output import MARKER, check_out, json_restored, json_safe, provenance
+    from ._output import MARKER, check_out, json_restored, json_text, provenance
 
     empty = out.is_dir() and not out.is_symlink() and not any(out.iterdir())
     if (out.exists() or out.is_symlink()) and not (empty and not resume):
@@ -583,8 +570,7 @@ def _open_sweep(out: Path, spec: SweepSpec, manifest: dict, resume: bool) -> str
         (tmp / "chunks").mkdir()
         (tmp / MARKER).write_text("This folder was written by mesc sweep.\n")
         data = {**manifest, "provenance": provenance()}
-        text = json.dumps(json_safe(data), indent=1, allow_nan=False)
-        _write_atomic(tmp / MANIFEST, (text + "\n").encode())
+        write_atomic(tmp / MANIFEST, (json_text(data) + "\n").encode())
         tmp.rename(out)  # (over the user's empty folder, if that was it)
         return "empty" if empty else "new"
     except BaseException as exc:
@@ -716,7 +702,7 @@ def run_sweep(
                 table = table.replace_schema_metadata({**(table.schema.metadata or {}), **meta})
                 buf = io.BytesIO()
                 pq.write_table(table, buf)
-                _write_atomic(_chunk_path(out, c), buf.getvalue())
+                write_atomic(_chunk_path(out, c), buf.getvalue())
             games_done += hi - lo
             if progress:
                 progress(games_done, spec.total, time.perf_counter() - t0)
