@@ -1,11 +1,11 @@
 """Rough cost of each stage of a single game: the driver loop compiled with one stage left out.
 
 Run: ``.venv/bin/python benchmarks/stage_cost.py [STAGE ...]`` (default: every stage
-below).  Times the compiled loop ``mesc.driver._advance`` on a block of one game (C1,
+below).  Times the compiled loop ``mesc.driver._drive`` on a block of one game (C1,
 100 s, nothing recorded), compiled for one lane as a game alone runs it
 (``mesc.driver.compiled_single``), best of 15, first as built and then with each named
-stage bound to a kernel that does nothing (``mesc.driver.advance_loop``).  Every variant
-is a compile of its own (minutes each, cached afterwards).
+stage bound to a kernel that does nothing (``mesc.driver.drive_loop``).  Every variant
+is a compile of its own (tens of seconds each, cached afterwards).
 
 The difference is only an estimate of a stage's cost: without a stage the game plays
 differently (without the controller the pursuers stand still), so the other stages see
@@ -48,14 +48,14 @@ STAGES = ("controller", "observe", "allocation", "metrics")
 def _loop(stage: str | None, kind: str):
     """The compiled driver loop of ``kind`` with ``stage`` left out (None: as built)."""
     if stage is None:
-        return driver.compiled_single(kind)[0]
+        return driver.compiled_single(kind)
     parts = {
         "allocation": {"allocate": _no_observe_part},
         "metrics": {"update_metrics": _no_observe_part},
     }.get(stage, {})
     bind = {"controller": {"CONTROLLER": _no_controller}, "observe": {"OBSERVE": _no_observe}}
-    return driver.advance_loop(
-        kind, f"advance1_cost_{stage}", lanes=1, observe_parts=parts, **bind.get(stage, {})
+    return driver.drive_loop(
+        kind, f"drive1_cost_{stage}", lanes=1, observe_parts=parts, **bind.get(stage, {})
     )
 
 
@@ -75,13 +75,15 @@ def main(names: list[str]) -> None:
     )  # fmt: skip
     zero = np.int64(0)
     no_given, no_gu = np.zeros(0, dtype=np.bool_), np.zeros((0, 2, 0))
+    outs = driver.Outputs(**driver._outputs(0, batch.n_robots, n_e, batch.target[:0]))
+    no_idx = np.zeros(0, dtype=np.int64)
 
-    def once(advance) -> float:
+    def once(drive) -> float:
         S, W = stages.make_block(G, np.arange(1), n_e, spec.state_size, 1.0, 0.25)
         observe(S, W, G, n_p, n_e, zero)
         t0 = time.perf_counter()
-        advance(S, W, G, rec, n_p, n_e, n_steps, n_steps, True, False,
-                bool(batch.measured[0]), zero, no_given, no_gu)  # fmt: skip
+        drive(S, W, G, rec, n_e, n_steps, n_steps, True, False, bool(batch.measured[0]),
+              zero, no_given, no_gu, no_idx, 1, 0, 0, 0, (1.0, 0.25), outs)  # fmt: skip
         return time.perf_counter() - t0
 
     loops = {None: _loop(None, kind)} | {name: _loop(name, kind) for name in names}

@@ -56,6 +56,13 @@ def pytest_sessionstart(session: pytest.Session) -> None:
             stages.setdefault(stage, kind)
     names = list(stages.values())
     script = Path(__file__).with_name("warm_cache.py")
+    # the first kind alone: it compiles the stages every kind shares (cached once, then
+    # loaded by the others), then the other kinds' own pieces on every core
+    try:
+        subprocess.run([sys.executable, str(script), names[0]], timeout=1800)
+    except subprocess.TimeoutExpired:
+        pass
+    names = names[1:]
     procs = [
         subprocess.Popen([sys.executable, str(script), *names[i::workers]])
         for i in range(min(workers, len(names)))

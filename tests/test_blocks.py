@@ -205,11 +205,11 @@ def test_games_and_environments_call_one_compiled_driver_loop():
     from warm_cache import warm  # games and Stepper steps of the kind
 
     warm("modified")
-    observe, advance = compiled("modified")[:2]
-    for fn in (observe, advance, compiled_single("modified")[0]):  # the last: blocks of one
+    observe, drive = compiled("modified")[:2]
+    for fn in (observe, drive, compiled_single("modified")):  # the last: blocks of one
         # what this process compiled or loaded, and what the disk cache holds (a driver
         # loaded from the cache does not load the loop it calls: its index tells)
         sigs = [str(s) for s in fn.signatures]
-        sigs += [str(key[0]) for key in fn._cache._cache_file._load_index()]
+        sigs += [str(key[0]) for key in fn._cache.saved()]
         assert sigs
         assert not [s for s in sigs if "Literal" in s], sigs

@@ -261,21 +261,38 @@ def test_set_changes_any_field_and_validate_shows_it(tmp_path, capsys):
     assert "did you mean `controller`" in capsys.readouterr().err
 
 
-def test_compile_note_when_the_cache_is_cold(tmp_path, monkeypatch, capsys):
-    from mesc import runner
-
-    scen = _short_c1(tmp_path / "s.toml")
-    assert cli.main(["run", str(scen), "--out", str(tmp_path / "a")]) == 0
-    assert not runner.kernels_cold()  # just compiled or loaded from the cache
-    assert "compiling kernels" not in capsys.readouterr().err
+def test_a_line_for_each_piece_compiled_and_none_when_cached(tmp_path, monkeypatch, capsys):
+    """The compile reporter (mesc._jit): one line with the piece and its time when it is
+    really compiled, nothing when it is loaded from the cache (another dispatcher of the
+    same code, as a second process or checkout would make), nothing under --quiet."""
     from mesc import _jit
 
-    monkeypatch.setattr(_jit, "CACHE_DIR", tmp_path / "empty-cache")
-    assert runner.kernels_cold()
-    monkeypatch.setattr(runner, "kernels_cold", lambda kinds=(): True)
-    assert cli.main(["run", str(scen), "--out", str(tmp_path / "b")]) == 0
+    scen = _short_c1(tmp_path / "s.toml")
+    monkeypatch.setattr(_jit.REPORTER, "enabled", True)
+    assert cli.main(["run", str(scen), "--out", str(tmp_path / "a"), "--quiet"]) == 0
+    assert not _jit.REPORTER.enabled
+    monkeypatch.setattr(_jit.REPORTER, "enabled", True)
+    monkeypatch.setattr(_jit, "CACHE_DIR", tmp_path / "cache")
+    capsys.readouterr()
+
+    def piece(x):
+        return 2.0 * x + 1.0
+
+    first = _jit.jit(piece)
+    assert first(1.0) == 3.0
     err = capsys.readouterr().err
-    assert "compiling kernels (first run of this mesc, a few minutes" in err
+    assert err.count("mesc: compiled piece in ") == 1, err
+    assert first(2.0) == 5.0  # compiled already
+    again = _jit.jit(piece)  # the same code: its cache entry
+    assert again(1.0) == 3.0
+    assert "compiled" not in capsys.readouterr().err
+
+    def other(x):
+        return 3.0 * x
+
+    _jit.compile_messages(False)
+    assert _jit.jit(other)(1.0) == 3.0
+    assert capsys.readouterr().err == ""
 
 
 def test_an_error_while_cleaning_up_after_ctrl_c_is_the_interruption(tmp_path, monkeypatch, capsys):

@@ -190,3 +190,38 @@ def test_acting_agents_among_baseline_ones_reproduce_the_engine_with_two_groups(
         gb.step(np.zeros((1, 0, 2)))
     ref = mesc.simulate(sc, record_every=0)
     np.testing.assert_array_equal(gb.native_state()[0], ref.final_state[0])
+
+
+# the built-in kinds; every `agents` selection the environments accept: all, the evader
+# alone, a pursuer alone (the others run by the driver)
+_MODES = {"all": None, "evader": ["evader_0"], "pursuer": ["pursuer_1"]}
+
+
+@pytest.mark.parametrize("mode", sorted(_MODES))
+@pytest.mark.parametrize("kind", ["modified", "robust", "true_esc", "pure_pursuit", "apollonius"])
+def test_every_kind_in_every_agents_mode_plays_the_game_of_simulate(kind, mode):
+    """Agents on their default policies (the kind's and the motion's own commands, through
+    the action path): the game of ``mesc.simulate``, for every controller kind and every
+    agents selection.  A stateful kind (true ESC's filters) advanced its memory twice per
+    sample when the pursuers were run by the driver and an agent's default policy asked for
+    the baseline (0.75 m off after 2 s): the query leaves the memory alone now.  The
+    tolerance is the rounding of the actions to float32 (a command / v_max)."""
+    import dataclasses
+
+    sc = mesc.shipped("PEG_random").realize(7)
+    sc = sc.replace(
+        controller=dataclasses.replace(sc.controller, kind=kind, options=None),
+        simulation=sc.simulation.replace(duration=2.0, record_every=0),
+    )
+    agents = {} if _MODES[mode] is None else {"agents": _MODES[mode]}
+    env = me.parallel_env(
+        sc, frame_skip=1, terminate_on_encircle=False, terminate_on_collision=False, **agents
+    )
+    obs, _ = env.reset()
+    pol = me.default_policies(env)
+    while env.agents:
+        obs, *_ = env.step({a: pol[a](obs[a]) for a in env.agents})
+    ref = mesc.simulate(sc, record_every=0)
+    np.testing.assert_allclose(
+        env.game.native_state()[0][:, :2], ref.final_state[0][:, :2], atol=1e-5, rtol=0
+    )

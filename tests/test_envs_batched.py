@@ -380,33 +380,6 @@ def test_env_bench_measures_every_size_and_the_single_env():
     assert "make_vec('mesc/Pursuit-v0') | 8 | 10 |" in table and "parallel_env" in table
 
 
-def test_a_message_announces_the_first_compile(monkeypatch, capsys):
-    from types import SimpleNamespace
-
-    from mesc.envs import lanes
-
-    fake = SimpleNamespace(
-        _cache=SimpleNamespace(_cache_file=SimpleNamespace(_index_path="/nonexistent/x.nbi")),
-        overloads={},
-    )
-    cached = SimpleNamespace(
-        _cache=SimpleNamespace(_cache_file=SimpleNamespace(_index_path=__file__)), overloads={}
-    )
-    # the loop of blocks of any size is not cached, the one-lane loop is
-    monkeypatch.setattr("mesc.driver.compiled", lambda kind: (None, fake))
-    monkeypatch.setattr("mesc.driver.compiled_single", lambda kind: (cached, None))
-    monkeypatch.setattr(lanes, "_announced", set())
-    lanes.announce_compile("some_kind", 4)
-    lanes.announce_compile("some_kind", 8)  # once per process and kind
-    lanes.announce_compile("some_kind", 1)  # one game: its own loop, cached
-    err = capsys.readouterr().err
-    assert err.count("compiling the simulation driver for controller kind 'some_kind'") == 1
-    monkeypatch.setattr("mesc.driver.compiled_single", lambda kind: (fake, None))
-    monkeypatch.setattr(lanes, "_announced", set())
-    lanes.announce_compile("some_kind", 1)  # the one-lane loop, not cached
-    assert "compiling the simulation driver" in capsys.readouterr().err
-
-
 def test_torch_tensors_share_the_arrays_memory():
     torch = pytest.importorskip("torch")
     env = me.BatchedParallelEnv(num_envs=4, device="cpu", frame_skip=20)

@@ -1,5 +1,7 @@
-"""No stale code: editing the one function of eq. (25)-(26) changes the numbers of `mesc run`
-and of `mesc sweep` on the next run, equally, with no cache cleaning (docs/architecture.md)."""
+"""No stale code, and no needless compiling: the cache is keyed by the code a function reaches
+(mesc._jit.code_key).  Editing the one function of eq. (25)-(26) changes the numbers of
+`mesc run` and of `mesc sweep` on the next run, equally, with no cache cleaning; an edit
+elsewhere recompiles only what reaches it (docs/architecture.md)."""
 
 from __future__ import annotations
 
@@ -13,7 +15,6 @@ from pathlib import Path
 import pandas as pd
 
 import mesc
-from mesc import _jit
 from mesc.sweep import game_seed
 
 SRC = Path(mesc.__file__).resolve().parent
@@ -42,15 +43,84 @@ def _numbers(pkg: Path, work: Path) -> tuple[float, float]:
     return run, float(rows["min_pursuer_pursuer_m"].iloc[0])
 
 
-def test_the_cache_directory_follows_every_source_file(tmp_path):
-    pkg = tmp_path / "pkg" / "mesc"
-    shutil.copytree(SRC, pkg, ignore=shutil.ignore_patterns("__pycache__"))
-    before = _jit._source_hash(pkg.rglob("*.py"))
-    assert before != _jit._source_hash(list(pkg.rglob("*.py"))[:-1])
-    esc = pkg / "esc.py"
-    text = esc.read_text().replace("    return d - delta\n", "    return 1.01 * (d - delta)\n")
-    esc.write_text(text)
-    assert _jit._source_hash(pkg.rglob("*.py")) != before
+KEYS = r"""
+import json
+from mesc import _jit, driver
+out = {}
+for kind in ("modified", "robust", "true_esc", "pure_pursuit", "apollonius"):
+    for fn in (*driver.compiled(kind), driver.compiled_single(kind)):
+        out[fn.py_func.__qualname__] = _jit.code_key(fn)
+print(json.dumps(out))
+"""
+
+
+def _keys(pkg: Path) -> dict:
+    """The cache keys of every driver function of the built-in kinds (no compiling)."""
+    env = dict(os.environ, PYTHONPATH=str(pkg))
+    out = subprocess.run(
+        [sys.executable, "-c", KEYS], env=env, capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _edited(tmp_path: Path, name: str, file: str, old: str, new: str) -> Path:
+    pkg = tmp_path / name
+    shutil.copytree(SRC, pkg / "mesc", ignore=shutil.ignore_patterns("__pycache__"))
+    path = pkg / "mesc" / file
+    text = path.read_text()
+    assert old in text, (file, old)
+    path.write_text(text.replace(old, new, 1))
+    return pkg
+
+
+def test_the_cache_key_is_the_code_a_function_reaches(tmp_path):
+    """The rules of mesc._jit.code_key, on the drivers of every built-in kind: a copy of
+    the package elsewhere has the same keys (a second checkout shares the cache); an edit
+    of a module without compiled code (the CLI) changes none; an edit of one kind's law
+    changes that kind's only; an edit of a shared stage (the autopilot) changes every
+    kind's; a docstring edit changes none."""
+    here = _keys(SRC.parent)
+    # 5 kinds x (drive, commands, drive1), and the one shared observation
+    assert len(here) == 5 * 3 + 1 and len(set(here.values())) == len(here)
+    assert _keys(_edited(tmp_path, "same", "cli.py", "", "")) == here
+    cli = _edited(tmp_path, "cli", "cli.py", "import argparse\n", "import argparse  # x\nX = 1\n")
+    assert _keys(cli) == here
+    doc = _edited(tmp_path, "doc", "autopilot.py", '"""', '"""Edited. ')
+    assert _keys(doc) == here
+    robust = _keys(
+        _edited(
+            tmp_path, "robust", "robust.py", "import math\n", "import math\nimport math as _m\n"
+        )
+    )
+    assert robust == here  # a module-level line the law does not read
+    with_law = _edited(tmp_path, "law", "robust.py", "math.sqrt(", "1.0000001 * math.sqrt(")
+    changed = {k for k, v in _keys(with_law).items() if v != here[k]}
+    assert changed and all("robust" in k for k in changed), changed
+    shared = _edited(tmp_path, "shared", "integrate.py", "0.5 * ", "0.5000001 * ")
+    changed = {k for k, v in _keys(shared).items() if v != here[k]}
+    # the plant is stepped in every kind's loop, not in the observation or the commands
+    assert changed == {k for k in here if k.startswith("drive")}, sorted(changed)
+
+
+def test_an_edit_of_a_module_without_compiled_code_recompiles_nothing(tmp_path):
+    """`mesc run` from a copy of the package whose CLI is edited: no compile message (every
+    piece is loaded from the cache the original filled)."""
+    sc = mesc.shipped("C1")
+    scen = tmp_path / "c1.toml"
+    mesc.dump_scenario(sc.replace(simulation=sc.simulation.replace(duration=0.5)), scen)
+    env = dict(os.environ)
+    first = subprocess.run(
+        [sys.executable, "-m", "mesc", "run", str(scen), "--out", str(tmp_path / "a")],
+        env=dict(env, PYTHONPATH=str(SRC.parent)), capture_output=True, text=True,
+    )  # fmt: skip
+    assert first.returncode == 0, first.stderr[-2000:]
+    pkg = _edited(tmp_path, "cli", "cli.py", "import argparse\n", "import argparse  # x\nX = 1\n")
+    again = subprocess.run(
+        [sys.executable, "-m", "mesc", "run", str(scen), "--out", str(tmp_path / "b")],
+        env=dict(env, PYTHONPATH=str(pkg)), capture_output=True, text=True,
+    )  # fmt: skip
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert "mesc: compiled" not in again.stderr, again.stderr
 
 
 def test_editing_eq_25_26_changes_run_and_sweep_alike(tmp_path):

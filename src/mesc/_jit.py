@@ -2,18 +2,26 @@
 
 Every compiled function of mesc is made by one of the decorators here:
 
-* :data:`kernel` -- a small pure function (a law, a stage), inlined into its callers;
+* :data:`kernel` -- a small pure function (a law, a stage), compiled once on its own and
+  inlined by LLVM into the callers it is linked into (``forceinline``), so that the loops
+  over lanes of a driver fuse and vectorise as if written in one function;
 * :func:`jit` -- a function called from Python (a driver, a batch entry point);
 * :func:`specialise` -- a copy of a template function whose free names (the stages it
   composes: a controller kind, the motion dispatch) are bound to given kernels, compiled
   under its own name.  This is how one driver serves every registered controller kind.
 
-No stale code: numba's on-disk cache only checks the source file of the function itself, so
-a cached driver would keep running an old copy of a kernel edited in another file.  The cache
-therefore lives in a directory named by a hash of the source of every module of the package
-(:data:`SOURCE_HASH`); editing any of them selects a fresh directory, and everything is
-compiled anew on the next run.  Specialisations also carry in their name a hash of the
-source files of the kernels bound into them (a plug-in's module, for instance).
+**The cache is keyed by the code a function reaches** (:func:`code_key`): its own bytecode
+and constants, the constants and globals it reads, and, recursively, the keys of the
+compiled functions it calls.  An edit of a module without compiled code (the CLI, the
+plots) changes no key and recompiles nothing; an edit of one kind's law changes the keys of
+that law and of what calls it (that kind's driver), not the shared stages nor the other
+kinds; an edit of a shared stage changes the keys of every driver that reaches it.  The
+key names the cache entry (``CACHE_DIR/<module>.<name>-<key>.pyXY.nbi``), so a second
+checkout or virtual environment of the same source finds its entries, and two versions
+of a function keep theirs side by side.  numba's own cache checks only the source file of
+the function itself (a cached driver would keep running an old copy of a kernel edited in
+another file); that check is replaced here, the rest of numba's cache is used as it is
+(its index also checks numba's version and the CPU).
 
 Options: no fast-math (bit-stable results); ``error_model="numpy"``: a float division by
 zero gives inf/nan (caught by the blow-up check) instead of a Python exception, which keeps
@@ -23,32 +31,27 @@ branches out of the loops.
 from __future__ import annotations
 
 import hashlib
-import inspect
-import os
 import sys
+import time
 import types
 from pathlib import Path
 
 import numba
-from numba import njit
-
-_PACKAGE = Path(__file__).resolve().parent
-
-
-def _source_hash(paths) -> str:
-    h = hashlib.sha256()
-    for p in sorted(paths):
-        h.update(str(p.relative_to(_PACKAGE)).encode() if p.is_relative_to(_PACKAGE) else b"")
-        h.update(p.read_bytes())
-    return h.hexdigest()[:16]
-
-
-#: Hash of the source of every module of the package (names the cache directory).
-SOURCE_HASH = _source_hash(_PACKAGE.rglob("*.py"))
+import numpy as np
+from numba.core import event as _event
+from numba.core.caching import (
+    CompileResultCacheImpl,
+    FunctionCache,
+    IndexDataCacheFile,
+    _CacheLocator,
+)
+from numba.core.registry import CPUDispatcher
 
 
 def cache_root() -> Path:
     """Parent of the cache directories: ``$MESC_CACHE_DIR``, else the user cache folder."""
+    import os
+
     env = os.environ.get("MESC_CACHE_DIR")
     if env:
         return Path(env)
@@ -56,27 +59,298 @@ def cache_root() -> Path:
     return Path(base) / "mesc"
 
 
-#: Where compiled kernels of this source tree are cached.
-CACHE_DIR = cache_root() / f"numba-{SOURCE_HASH}-py{sys.version_info[0]}{sys.version_info[1]}"
+#: Where compiled functions are cached: one folder for every checkout of mesc and every
+#: plug-in (the entries are keyed by the code they reach, :func:`code_key`).
+CACHE_DIR = cache_root() / f"numba-py{sys.version_info[0]}{sys.version_info[1]}"
 
 
-def _cached(options: dict):
+# ---------------------------------------------------------------- the key of a function
+
+_KEYS: dict[int, tuple[object, str]] = {}
+_BUSY = object()
+
+
+def _code_bytes(code: types.CodeType, h, doc) -> None:
+    """The parts of a code object that decide what it computes (not its file, line numbers
+    or docstring, so that moving a function or editing its docstring keeps its key)."""
+    h.update(code.co_code)
+    h.update(repr((code.co_names, code.co_varnames, code.co_freevars, code.co_argcount,
+                   code.co_kwonlyargcount, code.co_flags)).encode())  # fmt: skip
+    for c in code.co_consts:
+        if isinstance(c, types.CodeType):
+            _code_bytes(c, h, None)
+        elif doc is not None and c is doc:
+            continue
+        else:
+            h.update(f"{type(c).__name__}:{c!r};".encode())
+
+
+def _names(code: types.CodeType) -> set[str]:
+    names = set(code.co_names)
+    for c in code.co_consts:
+        if isinstance(c, types.CodeType):
+            names |= _names(c)
+    return names
+
+
+def _value_key(v, names: set[str], depth: int = 0) -> str:
+    """What a global (or closure cell, or default) read by compiled code contributes to the
+    key: numba freezes numbers, tuples and arrays into the code, and calls the compiled
+    functions it finds."""
+    if isinstance(v, CPUDispatcher):
+        return "D" + code_key(v)
+    if isinstance(v, types.FunctionType):
+        return "F" + code_key(v)
+    if isinstance(v, (bool, int, float, complex, str, bytes, type(None))):
+        return f"{type(v).__name__}:{v!r}"
+    if isinstance(v, np.ndarray):
+        return (
+            f"A{v.dtype}{v.shape}" + hashlib.sha256(np.ascontiguousarray(v).tobytes()).hexdigest()
+        )
+    if isinstance(v, np.generic):
+        return f"{type(v).__name__}:{v!r}"
+    if isinstance(v, tuple) and depth < 4:
+        return (
+            f"T{type(v).__qualname__}(" + ",".join(_value_key(x, names, depth + 1) for x in v) + ")"
+        )
+    if isinstance(v, types.ModuleType):
+        if not v.__name__.split(".")[0] == "mesc":
+            return "M" + v.__name__  # a library (numpy, math): numba's version covers it
+        # a mesc module: the attributes the code may read of it (``stg.sense``)
+        parts = [
+            f"{n}={_value_key(getattr(v, n), names, depth + 1)}"
+            for n in sorted(names)
+            if depth < 1 and hasattr(v, n) and not isinstance(getattr(v, n), types.ModuleType)
+        ]
+        return f"M{v.__name__}[" + ";".join(parts) + "]"
+    if isinstance(v, type):
+        return f"C{v.__module__}.{v.__qualname__}{getattr(v, '_fields', '')}"
+    defn = getattr(v, "_defn", None)  # a numba intrinsic: the code that generates it
+    if isinstance(defn, types.FunctionType):
+        return "I" + code_key(defn)
+    text = repr(v)
+    return f"O{type(v).__qualname__}" + ("" if " at 0x" in text else text)
+
+
+def code_key(func) -> str:
+    """The key of a compiled (or plain) function: a hash of the code it reaches.
+
+    Its bytecode and constants, its defaults and closure, the values of the globals it
+    reads, and recursively the keys of the functions it calls (through globals or the
+    attributes of mesc modules it reads); for a dispatcher also its compile options (a
+    kernel and its Python-callable twin share their code, not their entry)."""
+    key = _reach_key(getattr(func, "py_func", func))
+    opts = getattr(func, "targetoptions", None)
+    if not opts:
+        return key
+    h = hashlib.sha256(key.encode())
+    h.update(repr(sorted((k, repr(v)) for k, v in opts.items())).encode())
+    return h.hexdigest()[:20]
+
+
+def _reach_key(py) -> str:
+    """:func:`code_key` of a plain function: computed once per function and process
+    (functions are not edited in place)."""
+    hit = _KEYS.get(id(py))
+    if hit is not None and hit[0] is py:
+        return hit[1]
+    _KEYS[id(py)] = (py, "recursive:" + py.__qualname__)  # a cycle sees the name only
+    h = hashlib.sha256()
+    h.update(py.__qualname__.encode())
+    code = py.__code__
+    _code_bytes(code, h, py.__doc__)
+    names = _names(code)
+    glb = py.__globals__
+    builtins = glb.get("__builtins__")
+    for n in sorted(names):
+        if n in glb:
+            h.update(f"{n}={_value_key(glb[n], names)};".encode())
+        elif isinstance(builtins, dict) and n in builtins:
+            h.update(f"{n}=builtin;".encode())
+    for cell in py.__closure__ or ():
+        h.update(_value_key(cell.cell_contents, names).encode())
+    for d in py.__defaults__ or ():
+        h.update(_value_key(d, names).encode())
+    key = h.hexdigest()[:20]
+    _KEYS[id(py)] = (py, key)
+    return key
+
+
+# ---------------------------------------------------------------- numba's cache, keyed by it
+
+
+class _Locator(_CacheLocator):
+    """Where a function's entry lives: :data:`CACHE_DIR`, whatever the source's path."""
+
+    def __init__(self, py_func, key: str) -> None:
+        self._py_file = getattr(py_func.__code__, "co_filename", "<unknown>")
+        self._key = key
+
+    def get_cache_path(self) -> str:
+        return str(CACHE_DIR)
+
+    def get_source_stamp(self):
+        return self._key
+
+    def get_disambiguator(self) -> str:
+        return self._key
+
+    @classmethod
+    def from_function(cls, py_func, py_file):  # pragma: no cover - not for numba's lookup
+        return None
+
+
+class _Impl(CompileResultCacheImpl):
+    def __init__(self, py_func, key: str) -> None:  # noqa: D107 - numba's, without its lookup
+        self._lineno = py_func.__code__.co_firstlineno
+        self._locator = _Locator(py_func, key)
+        module = (py_func.__module__ or "mod").removeprefix("mesc.")
+        name = f"{module}.{py_func.__qualname__}"[:120]
+        self._filename_base = self.get_filename_base(name, getattr(sys, "abiflags", ""))
+
+
+class CodeCache(FunctionCache):
+    """numba's per-function cache with the entry named by :func:`code_key`, computed on the
+    first look-up (when every name the function reads is bound)."""
+
+    def __init__(self, dispatcher) -> None:  # numba's __init__ looks the file up at once
+        self._py_func = dispatcher.py_func
+        self._name = repr(self._py_func)
+        self._dispatcher = dispatcher
+        self._cache_file = None
+        self.enable()
+
+    def _ready(self) -> None:
+        if self._cache_file is None:
+            key = code_key(self._dispatcher)
+            self._impl = _Impl(self._py_func, key)
+            self._cache_path = self._impl.locator.get_cache_path()
+            self._cache_file = IndexDataCacheFile(
+                cache_path=self._cache_path,
+                filename_base=self._impl.filename_base,
+                source_stamp=key,
+            )
+
+    @property
+    def cache_path(self) -> str:
+        self._ready()
+        return self._cache_path
+
+    @property
+    def index_path(self) -> Path:
+        """The entry's index file (exists once something was saved)."""
+        self._ready()
+        return Path(self._cache_file._index_path)
+
+    def saved(self) -> list:
+        """The index keys (signature, CPU, code) of the entries saved for this function."""
+        self._ready()
+        return list(self._cache_file._load_index())
+
+    def load_overload(self, sig, target_context):
+        self._ready()
+        return super().load_overload(sig, target_context)
+
+    def save_overload(self, sig, data):
+        self._ready()
+        super().save_overload(sig, data)
+
+    def flush(self) -> None:
+        self._ready()
+        super().flush()
+
+
+# ---------------------------------------------------------------- saying what is compiled
+
+
+class _Reporter(_event.Listener):
+    """Prints one line to stderr for each mesc function compiled from Python (not loaded
+    from the cache): its name and how long it took, callees included.  numba sends the
+    compile event only for a real compile; the functions compiled inside it (the stages a
+    driver links in) are part of its line."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.t0 = 0.0
+        self.enabled = True
+        self.lines: list[tuple[str, float]] = []  # every top-level compile of this process
+
+    def on_start(self, event) -> None:
+        if self.depth == 0:
+            self.t0 = time.perf_counter()
+        self.depth += 1
+
+    def on_end(self, event) -> None:
+        self.depth -= 1
+        if self.depth:
+            return
+        disp = event.data["dispatcher"]
+        if not getattr(disp, "_mesc", False) or event.data.get("exc_details"):
+            return
+        dt = time.perf_counter() - self.t0
+        piece = getattr(disp, "_mesc_piece", None) or disp.py_func.__name__
+        self.lines.append((piece, dt))
+        if self.enabled:
+            print(f"mesc: compiled {piece} in {dt:.1f} s", file=sys.stderr, flush=True)
+
+
+#: The compile reporter of this process (:func:`compile_messages` turns its lines off).
+REPORTER = _Reporter()
+_event.register("numba:compile", REPORTER)
+
+
+def compile_messages(on: bool) -> None:
+    """Print (or not) the line of each compiled piece on stderr (``--quiet`` turns it off)."""
+    REPORTER.enabled = bool(on)
+
+
+# ---------------------------------------------------------------- the decorators
+
+
+class KernelDispatcher(CPUDispatcher):
+    """A kernel's dispatcher: compiled without Python or C wrappers (it is only linked
+    into compiled callers, which LLVM inlines it into); a call from Python (a test, a
+    NumPy-level helper) runs a twin compiled with them."""
+
+    def __call__(self, *args, **kwargs):
+        twin = self.__dict__.get("_twin")
+        if twin is None:
+            # with wrappers, and with reference counting (a wrapper boxes what it returns)
+            drop = ("no_cpython_wrapper", "no_cfunc_wrapper", "nopython", "forceinline", "_nrt")
+            opts = {k: v for k, v in self.targetoptions.items() if k not in drop}
+            twin = _make(self.py_func, opts, CPUDispatcher)
+            self._twin = twin
+        return twin(*args, **kwargs)
+
+
+def _make(func, options: dict, cls=CPUDispatcher):
+    """A numba dispatcher of ``func`` whose cache is keyed by :func:`code_key`."""
+    if getattr(numba.config, "DISABLE_JIT", False):
+        return func
+    opts = {"nopython": True, "boundscheck": None, "nogil": True, "error_model": "numpy"}
+    opts.update(options)
+    disp = cls(py_func=func, locals={}, targetoptions=opts)
+    disp._cache = CodeCache(disp)
+    disp._mesc = True
+    return disp
+
+
+def _cached(options: dict, cls=CPUDispatcher):
     def deco(func):
-        # numba picks the cache directory when the dispatcher is made: point it at ours
-        # for this decoration only, so that a user's own numba code is not affected
-        old = numba.config.CACHE_DIR
-        numba.config.CACHE_DIR = str(CACHE_DIR)
-        try:
-            return njit(cache=True, nogil=True, error_model="numpy", **options)(func)
-        finally:
-            numba.config.CACHE_DIR = old
+        return _make(func, options, cls)
 
     return deco
 
 
-#: Decorator for kernels: laws and stages, inlined into the driver that composes them (so
-#: that the loops over lanes vectorise as if written in one function).
-kernel = _cached({"inline": "always"})
+#: Decorator for kernels: laws and stages.  Compiled once each (and cached); LLVM inlines
+#: them into the driver that links them (``forceinline``), so that the loops over lanes
+#: fuse and vectorise as if written in one function.  Without reference counting (they
+#: only read and write the arrays they are given) and without Python wrappers (a kernel's
+#: wrapper would unbox the block's 91 arrays: most of a small kernel's compile time).
+kernel = _cached(
+    {"forceinline": True, "_nrt": False, "no_cpython_wrapper": True, "no_cfunc_wrapper": True},
+    KernelDispatcher,
+)
 
 #: Decorator for compiled entry points called from Python.
 jit = _cached({})
@@ -115,19 +389,8 @@ def n_lanes(a):
     return a.shape[1] if LANES == 0 else LANES
 
 
-def _kernel_names(code) -> set:
-    names = set(code.co_names)
-    for c in code.co_consts:
-        if isinstance(c, types.CodeType):
-            names |= _kernel_names(c)
-    return names
-
-
 def _is_kernel(value) -> bool:
-    return (
-        isinstance(value, numba.core.registry.CPUDispatcher)
-        and value.targetoptions.get("inline") == "always"
-    )
+    return isinstance(value, KernelDispatcher)
 
 
 def _fixed_lanes(func, lanes: int, memo: dict):
@@ -146,14 +409,11 @@ def _fixed_lanes(func, lanes: int, memo: dict):
     copy.__doc__ = py.__doc__
     out = kernel(copy) if _is_kernel(func) else copy
     memo[key] = out  # before the callees: a kernel reached twice is copied once
-    for name in _kernel_names(py.__code__):
+    for name in _names(py.__code__):
         if _is_kernel(glb.get(name)):
             glb[name] = _fixed_lanes(glb[name], lanes, memo)
     return out
 
-
-#: Decorator for the batch entry point that runs blocks of games on several threads.
-jit_parallel = _cached({"parallel": True})
 
 #: Decorator for a driver loop: it only reads and writes the arrays it is given (a block
 #: allocated by its caller), so it is compiled without reference counting.  numba counts
@@ -162,32 +422,9 @@ jit_parallel = _cached({"parallel": True})
 jit_loop = _cached({"_nrt": False})
 
 
-def file_hash(*funcs) -> str:
-    """Short hash of the source files defining ``funcs`` (compiled or plain functions)."""
-    paths = set()
-    codes = []
-    for f in funcs:
-        py = getattr(f, "py_func", f)
-        try:
-            paths.add(Path(inspect.getfile(py)).resolve())
-        except (TypeError, OSError):  # built in, or defined interactively
-            paths.add(Path(f"<{getattr(py, '__qualname__', repr(py))}>"))
-        code = getattr(py, "__code__", None)
-        if code is not None:  # a function without a file (exec, a notebook) has its code
-            codes.append(code.co_code + repr(code.co_consts).encode())
-    h = hashlib.sha256()
-    for p in sorted(paths, key=str):
-        h.update(str(p).encode())
-        if p.exists():
-            h.update(p.read_bytes())
-    for c in sorted(codes):
-        h.update(c)
-    return h.hexdigest()[:10]
-
-
 def specialise(
-    template, name: str, parallel: bool = False, inline: bool = False, loop: bool = False,
-    lanes: int = 0, **bindings,
+    template, name: str, inline: bool = False, loop: bool = False, lanes: int = 0,
+    piece: str | None = None, **bindings,
 ):  # fmt: skip
     """Compile a copy of ``template`` with its free global names bound to ``bindings``.
 
@@ -197,10 +434,8 @@ def specialise(
         A plain Python function written against global names that are not defined in its
         module (the stages it composes).
     name : str
-        A name unique to this set of bindings (a Python identifier); the compiled copy is
-        cached under it.
-    parallel : bool
-        Compile with ``parallel=True`` (a ``prange`` over blocks).
+        A name for this set of bindings (a Python identifier): the compiled copy's name in
+        messages and in the cache (whose entries are keyed by the code it reaches).
     inline : bool
         Compile as a :data:`kernel` (inlined into its callers).
     loop : bool
@@ -209,6 +444,8 @@ def specialise(
         0: for blocks of any number of lanes.  Else only for blocks of exactly ``lanes``
         (the caller's promise: :func:`n_lanes` returns it in the copy's kernels and in
         every kernel bound or called, directly or not, which are copied for it).
+    piece : str, optional
+        What the compile message calls it (default ``name``).
     **bindings
         Global name -> kernel (or constant).
 
@@ -220,7 +457,7 @@ def specialise(
     glb.update(bindings)
     if lanes:
         memo: dict = {}
-        for key in _kernel_names(template.__code__) | set(bindings):
+        for key in _names(template.__code__) | set(bindings):
             if _is_kernel(glb.get(key)):
                 glb[key] = _fixed_lanes(glb[key], lanes, memo)
     func = types.FunctionType(
@@ -229,5 +466,8 @@ def specialise(
     func.__qualname__ = name
     func.__module__ = template.__module__
     func.__doc__ = template.__doc__
-    deco = kernel if inline else jit_parallel if parallel else jit_loop if loop else jit
-    return deco(func)
+    deco = kernel if inline else jit_loop if loop else jit
+    out = deco(func)
+    if piece is not None and isinstance(out, CPUDispatcher):
+        out._mesc_piece = piece  # type: ignore[attr-defined]
+    return out

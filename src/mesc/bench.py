@@ -459,3 +459,94 @@ def format_env_bench(r: dict) -> str:
     )
     lines.append(f"first call (compile or cache load): {r['first_call_s']:.1f} s")
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------- compile time
+
+
+def compile_kind(kind: str) -> None:
+    """Compile (or load from the cache) every driver piece of controller ``kind`` that the
+    paths use: a game alone (the one-lane loop), a batch (blocks of any size), and the
+    environments' stepping (a :class:`mesc.driver.Stepper` of one game and of two, with the
+    kind's baseline commands)."""
+    import dataclasses
+
+    from .driver import Stepper
+    from .engine import simulate
+    from .experiments import scenario_c
+    from .params import SimulationParams
+    from .world import Batch
+
+    sc = scenario_c(1).replace(simulation=SimulationParams(duration=0.05))
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, options=None))
+    simulate(sc)  # a block of one game (mesc.driver.compiled_single)
+    simulate([sc, sc], block=2)  # blocks of any number of games
+    for games in ([sc], [sc, sc]):
+        st = Stepper(Batch.from_scenarios(games))
+        st.advance(st.commands(), 1)
+
+
+_COMPILE_CHILD = r"""
+import json, resource, sys, time
+from mesc import _jit
+from mesc.bench import compile_kind
+_jit.compile_messages(False)
+t0 = time.perf_counter()
+compile_kind(sys.argv[1])
+total = time.perf_counter() - t0
+print(json.dumps({"pieces": _jit.REPORTER.lines, "seconds": total,
+                  "peak_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def run_compile_bench(kinds: tuple[str, ...] | None = None) -> dict:
+    """``mesc bench --compile``: the built-in kinds' pieces compiled into an empty temporary
+    cache, a kind after the other (each in a fresh process; the later kinds find the
+    stages they share with the earlier ones in the cache), then every kind again from the
+    full cache.  Returns each process's compiled pieces (name, seconds), its time and peak
+    memory."""
+    import json
+    import tempfile
+
+    from .controllers import BUILTIN, get_controller
+    from .controllers import kinds as all_kinds
+
+    if kinds is None:
+        kinds = tuple(
+            k for k in all_kinds() if getattr(get_controller(k).stage, "__module__", "") in BUILTIN
+        )
+        seen, unique = set(), []
+        for k in kinds:  # one per stage (an alias kind shares its stage's drivers)
+            if get_controller(k).stage not in seen:
+                seen.add(get_controller(k).stage)
+                unique.append(k)
+        kinds = tuple(unique)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="mesc-compile-") as cache:
+        env = dict(os.environ, MESC_CACHE_DIR=cache)
+        for phase in ("empty", "cached"):
+            for kind in kinds:
+                out = subprocess.run(
+                    [sys.executable, "-c", _COMPILE_CHILD, kind], env=env, capture_output=True,
+                    text=True, check=True, timeout=1800,
+                )  # fmt: skip
+                r = json.loads(out.stdout.strip().splitlines()[-1])
+                rows.append({"kind": kind, "cache": phase, **r})
+    return {"rows": rows, "python": sys.executable}
+
+
+def format_compile_bench(r: dict) -> str:
+    """The compile benchmark as a table: a row per compiled piece, a total per process."""
+    lines = [
+        "| kind | cache at start | piece compiled | seconds | process peak memory |",
+        "|---|---|---|---|---|",
+    ]
+    for row in r["rows"]:
+        where = "empty" if row["cache"] == "empty" else "full"
+        for name, sec in row["pieces"]:
+            lines.append(f"| {row['kind']} | {where} | {name} | {sec:.1f} | |")
+        lines.append(
+            f"| {row['kind']} | {where} | **all of the kind's paths** | **{row['seconds']:.1f}** "
+            f"| {row['peak_MB']:,.0f} MB |"
+        )
+    return "\n".join(lines)

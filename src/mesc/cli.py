@@ -219,6 +219,12 @@ def _build() -> argparse.ArgumentParser:
         "single PettingZoo environment instead (needs mesc[rl]); see docs/envs.md",
     )
     be.add_argument(
+        "--compile",
+        action="store_true",
+        help="compile the built-in kinds' pieces into an empty temporary cache, a kind after "
+        "the other, and print a table: piece, seconds, peak memory (docs/architecture.md)",
+    )
+    be.add_argument(
         "--vmas-python",
         metavar="PYTHON",
         help="with --envs: a Python with VMAS and torch (benchmarks/make_rl_venv.sh) to measure "
@@ -310,10 +316,6 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .report import EXPERIMENTS, _stderr, reproduce
 
     check_out(args.out, force=args.force)
-    if not args.quiet:
-        from .runner import compile_note
-
-        compile_note(_stderr)
     experiments = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
     ensemble = None
     if args.ensemble:
@@ -332,7 +334,6 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .runner import compile_note
     from .sweep import chunks_on_disk, load_sweep_file, parse_settings, run_sweep
 
     spec = load_sweep_file(
@@ -353,7 +354,6 @@ def _sweep(args: argparse.Namespace) -> int:
                 file=sys.stderr,
                 flush=True,
             )
-            compile_note(lambda msg: print(f"mesc: {msg}", file=sys.stderr, flush=True))
             bar = tqdm(total=total, initial=done, unit="game", desc="sweep", dynamic_ncols=True)
         bar.n = done
         bar.refresh()
@@ -412,6 +412,11 @@ def _kind(name: str) -> str:
 def _bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, format_env_bench, run_bench, run_env_bench
 
+    if args.compile:
+        from .bench import format_compile_bench, run_compile_bench
+
+        print(format_compile_bench(run_compile_bench()))
+        return 0
     if args.envs:
         kind = _kind(args.controller)
         print(format_env_bench(run_env_bench(controller=kind, vmas_python=args.vmas_python)))
@@ -474,6 +479,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     args = parser.parse_args(argv)
     debug = getattr(args, "debug", False)
+    if getattr(args, "quiet", False):  # no progress, and no compile messages (mesc._jit)
+        from ._jit import compile_messages
+
+        compile_messages(False)
     handlers = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):

@@ -3,11 +3,11 @@
 Every path runs games through the functions here: a recorded game and a 10,000-game sweep
 (:func:`run`, a block of one or blocks of up to :data:`BLOCK` games on every core), and the
 environments (:class:`Stepper`: the same stages, with the commands fed from outside).
-The stages are :mod:`mesc.stages`; the wiring of one sample is :func:`_advance` and
-:func:`_observe`, in the order of the paper's Fig. 4::
+The stages are :mod:`mesc.stages`; the wiring of one sample is :func:`_drive` (the loop)
+and :func:`_observe`, in the order of the paper's Fig. 4::
 
     observe(k):   allocate -> move obstacles -> sense -> metrics
-    advance(k):   evaders -> limit -> measure -> control -> unmeasure -> limit
+    drive(k):     evaders -> limit -> measure -> control -> unmeasure -> limit
                   -> autopilot -> actuate -> record -> disturb -> plant -> wheel limit
                   -> check, then observe(k + 1)
     control(k):   sense (on the measurements, if they differ) -> CONTROLLER
@@ -26,13 +26,14 @@ over those names; :func:`compiled` returns the compiled set of a kind.
 from __future__ import annotations
 
 import math
-import os
+from collections import namedtuple
+from concurrent.futures import ThreadPoolExecutor
 
+import numba
 import numpy as np
-from numba import prange
 
 from . import stages as stg
-from ._jit import file_hash, jit, kernel, n_lanes, specialise
+from ._jit import jit, kernel, n_lanes, specialise
 from .controllers import get_controller
 from .errors import ParameterError
 from .esc import esc_gradient
@@ -80,96 +81,100 @@ def _observe(S, W, G, n_p, n_e, k):
     allocate(S, W, n_p, n_e, t)
     move_obstacles(S, W, G, MOTION, n_p, n_e, k, t)  # noqa: F821 - bound by specialise
     if n_e == 1:  # one evader: the constant (see _control)
-        sense(S, W, n_p, 1)
-        update_metrics(S, W, n_p, 1, t)
+        sense(S, W, n_p, np.int64(1))
+        update_metrics(S, W, n_p, np.int64(1), t)
     else:
         sense(S, W, n_p, n_e)
         update_metrics(S, W, n_p, n_e, t)
 
 
-def _advance(S, W, G, rec, n_p, n_e, k1, n_steps, full, euler, measured, hold, given, gu):
-    """Advance the block from its sample ``S.k[0]`` to ``k1`` (observed), Fig. 4.
+def _drive(S0, W0, G, rec, n_e, k1, n_steps, full, euler, measured, hold, given, gu, idx,
+           block, b0, b1, nz, tol, out):  # fmt: skip
+    """The driver loop of Fig. 4: advance blocks of games sample by sample.
 
-    ``hold``: 0, the evaders' motions and the controller compute the commands at every
-    sample; 1, the commands in ``S.ux``, ``S.uy`` are given (the environments) and held
-    (the sensing stage still runs at every sample, for the observations' measurements);
-    2, the motions and the controller compute them at every sample except for the robots
-    ``r`` with ``given[r]`` (R,), which hold ``gu[r]`` (R, 2, nl) (learning agents among
-    the baseline ones; the evaders' given commands are in place before the controller
-    reads them).  At the last sample of a recorded game the commands and torques are
-    computed and recorded, without a step.  Returns the number of live lanes.
+    Two uses, one compiled function per controller kind (the loop compiled once):
+
+    * ``b1 > b0``, a batch (:func:`run`): the blocks ``b0..b1-1`` of ``block`` lanes of
+      the games ``idx`` of ``G`` are made (:func:`mesc.stages.make_block`), observed at
+      t = 0 and run to ``n_steps`` (the commands computed at every sample, ``hold`` 0),
+      their online outputs stored into ``out`` (:data:`Outputs`, game-major).  Without
+      the GIL: :func:`run` calls it on every core, each thread on its own blocks.
+    * ``b1 == b0``, the environments (:class:`Stepper`): the block ``S0, W0`` is advanced
+      from its sample ``S0.k[0]`` to ``k1`` (observed); ``hold`` 1, the commands in
+      ``S.ux``, ``S.uy`` are given and held (the sensing stage still runs at every sample,
+      for the observations' measurements); 2, the motions and the controller compute them
+      at every sample except for the robots ``r`` with ``given[r]`` (R,), which hold
+      ``gu[r]`` (R, 2, nl) (learning agents among the baseline ones; the evaders' given
+      commands are in place before the controller reads them).
+
+    At the last sample of a recorded game the commands and torques are computed and
+    recorded, without a step.  Returns the number of live lanes (of the last block).
     """
-    n_r = S.x.shape[0]
-    dt = W.P[ROW.dt, 0]
-    k = S.k[0]
-    live = 1
-    # the evaders' commands (limited) are held in S.ux, S.uy until their schedules change
-    # (evader_commands says when); nothing else writes those rows within this call, and
-    # they are computed afresh at its first sample
-    until = -math.inf
-    while True:
-        t = k * dt
-        last = k >= k1
-        if last and not (rec.every > 0 and k == n_steps):
-            break
-        if hold != 1:
-            if not t + 1e-9 * dt < until:
-                until = evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
-                if hold == 2:
-                    _give(S, given, gu, n_p, n_r)
-                limit_commands(S, W, n_p, n_r)
-            fm = measure(S, W, n_p, n_e, k, full, measured)
-            CONTROL(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821 - bound by specialise
-            unmeasure(S, W)
-            if hold == 2:
-                _give(S, given, gu, 0, n_p)
-            limit_commands(S, W, 0, n_p)
-        elif W.imp[FLAG_POSITION] or W.imp[FLAG_VELOCITY]:
-            # no controller reads them, but the sensors run at every sample: the delay
-            # buffers and the held measurements stay a controlled game's (what the
-            # environments' observations read, mesc.envs.batched.GameBatch.sensed)
-            measure(S, W, n_p, n_e, k, full, measured)
-            unmeasure(S, W)
-        autopilot(S, W, full)
-        actuate(S, W, k)
-        record(S, W, rec, k)
-        if last:
-            break
-        disturb(S, W, k)
-        integrate(S, W, full, euler)
-        limit_wheels(S, W, full)
-        live = check_commit(S, W, full, k)
-        k += 1
-        S.k[0] = k
-        if live == 0:
-            break
-        OBSERVE(S, W, G, n_p, n_e, k)  # noqa: F821
-    return live
-
-
-def _run(G, idx, block, n_e, nz, tol_pe, tol_pp, rec, n_steps, full, euler, measured,
-         final, mins, mins_t, contact_t, status, fail_robot, fail_t, encircle_t, encircle_te,
-         group_final):  # fmt: skip
-    """Run the games ``idx`` of ``G`` to ``n_steps``, in blocks of ``block`` lanes on every
-    core, into the batch outputs (game-major)."""
     n_p = G.state.shape[1] - n_e
-    n_blocks = (idx.shape[0] + block - 1) // block
-    for blk in prange(n_blocks):
-        b0 = blk * block
-        lanes = idx[b0 : min(b0 + block, idx.shape[0])]
-        S, W = make_block(G, lanes, n_e, nz, tol_pe, tol_pp)
-        # int64 zeros, not literals: a literal argument would compile OBSERVE and ADVANCE
-        # a second time (minutes), beside the int64 signature the environments call
-        zero = np.int64(0)
-        OBSERVE(S, W, G, n_p, n_e, zero)  # noqa: F821
-        no_given = np.zeros(0, dtype=np.bool_)
-        no_gu = np.zeros((0, 2, 0))
-        live = ADVANCE(S, W, G, rec, n_p, n_e, n_steps, n_steps, full, euler, measured,  # noqa: F821
-                       zero, no_given, no_gu)  # fmt: skip
-        if live == 0:  # every game failed before the end: the rows after it
-            record_rest(S, W, rec)
-        store_block(S, W, n_e, final, mins, mins_t, contact_t, status, fail_robot, fail_t,
-                    encircle_t, encircle_te, group_final)  # fmt: skip
+    n_r = G.state.shape[1]
+    live = 1
+    blocks = b1 > b0
+    for blk in range(b0, b1 if blocks else b0 + 1):
+        if blocks:
+            lo = blk * block
+            lanes = idx[lo : min(lo + block, idx.shape[0])]
+            S, W = make_block(G, lanes, n_e, nz, tol[0], tol[1])
+            OBSERVE(S, W, G, n_p, n_e, S.k[0])  # noqa: F821 - bound by specialise
+            kk1 = n_steps
+        else:
+            S, W = S0, W0
+            kk1 = k1
+        dt = W.P[ROW.dt, 0]
+        k = S.k[0]
+        live = 1
+        # the evaders' commands (limited) are held in S.ux, S.uy until their schedules
+        # change (evader_commands says when); nothing else writes those rows within this
+        # call, and they are computed afresh at its first sample
+        until = -math.inf
+        while True:
+            t = k * dt
+            last = k >= kk1
+            if last and not (rec.every > 0 and k == n_steps):
+                break
+            if hold != 1:
+                if not t + 1e-9 * dt < until:
+                    until = evader_commands(S, W, G, MOTION, n_p, n_e, t)  # noqa: F821
+                    if hold == 2:
+                        _give(S, given, gu, n_p, n_r)
+                    limit_commands(S, W, n_p, n_r)
+                fm = measure(S, W, n_p, n_e, k, full, measured)
+                CONTROL(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821 - bound by specialise
+                unmeasure(S, W)
+                if hold == 2:
+                    _give(S, given, gu, 0, n_p)
+                limit_commands(S, W, 0, n_p)
+            elif W.imp[FLAG_POSITION] or W.imp[FLAG_VELOCITY]:
+                # no controller reads them, but the sensors run at every sample: the delay
+                # buffers and the held measurements stay a controlled game's (what the
+                # environments' observations read, mesc.envs.batched.GameBatch.sensed)
+                measure(S, W, n_p, n_e, k, full, measured)
+                unmeasure(S, W)
+            autopilot(S, W, full)
+            actuate(S, W, k)
+            record(S, W, rec, k)
+            if last:
+                break
+            disturb(S, W, k)
+            integrate(S, W, full, euler)
+            limit_wheels(S, W, full)
+            live = check_commit(S, W, full, k)
+            k += 1
+            S.k[0] = k
+            if live == 0:
+                break
+            OBSERVE(S, W, G, n_p, n_e, k)  # noqa: F821
+        if blocks:
+            if live == 0:  # every game failed before the end: the rows after it
+                record_rest(S, W, rec)
+            store_block(S, W, n_e, out.final, out.minima, out.minima_t, out.contact_t,
+                        out.status, out.fail_robot, out.fail_time, out.encircle_t,
+                        out.encircle_t_evader, out.group_final)  # fmt: skip
+    return live
 
 
 @kernel
@@ -189,11 +194,13 @@ def _control(S, W, n_p, n_e, k, t, full, fm):
     :func:`mesc.imperfections.measure`."""
     # with one evader the stages get n_e as the constant 1: their loops over lanes then
     # read its row, not each lane's target row through the groups (a gather per lane);
-    # the same arithmetic, the same bits (the gain: docs/architecture.md)
+    # the same arithmetic, the same bits (the gain: docs/architecture.md).  np.int64(1),
+    # not a literal 1: a literal is a numba signature of its own (a second compile of
+    # each stage), and LLVM folds the constant once the stage is inlined
     if n_e == 1:
         if W.imp[FLAG_POSITION]:
-            sense(S, W, n_p, 1)
-        CONTROLLER(S, W, n_p, 1, k, t, full, fm)  # noqa: F821 - bound by specialise
+            sense(S, W, n_p, np.int64(1))
+        CONTROLLER(S, W, n_p, np.int64(1), k, t, full, fm)  # noqa: F821 - bound by specialise
     else:
         if W.imp[FLAG_POSITION]:
             sense(S, W, n_p, n_e)
@@ -226,24 +233,52 @@ def _limit_all(S, W):
 # ---------------------------------------------------------------- compiled sets
 
 _compiled: dict = {}
+_observes: dict = {}
 
 
-def compiled(kind: str):
-    """The compiled driver functions of a controller kind: ``(observe, advance, run,
-    commands)``, each the template with the kind's stage and the motion dispatch bound.
+def observe_stage(motion=None):
+    """The observation stage (:func:`_observe`) with the motion dispatch bound, compiled as
+    a function of its own: shared by every controller kind (the environments observe a
+    restarted lane with it)."""
+    motion = motion_dispatch() if motion is None else motion
+    if motion not in _observes:
+        _observes[motion] = specialise(
+            _observe, "observe", loop=True, MOTION=motion, piece="the observation stage"
+        )
+    return _observes[motion]
 
-    Compiled once per (stage, registry) and cached on disk under a name that carries the
-    hash of the stage's source file (a plug-in's edited stage is recompiled)."""
+
+#: The compiled functions of a controller kind (:func:`compiled`): the shared observation
+#: stage, the driver loop (:func:`_drive`) and the baseline commands (:func:`_commands`).
+Driver = namedtuple("Driver", ["observe", "drive", "commands"])
+
+#: The online outputs of a batch, game-major (:func:`run`; :func:`mesc.stages.store_block`).
+Outputs = namedtuple(
+    "Outputs",
+    ["final", "minima", "minima_t", "contact_t", "status", "fail_robot", "fail_time",
+     "encircle_t", "encircle_t_evader", "group_final"],
+)  # fmt: skip
+
+
+def compiled(kind: str) -> Driver:
+    """The compiled driver functions of a controller kind (:data:`Driver`), each the
+    template with the kind's stage and the motion dispatch bound (``observe`` is the
+    kinds' shared :func:`observe_stage`).
+
+    Made once per (stage, registry) and compiled on first use; each is cached on disk
+    under the key of the code it reaches (:func:`mesc._jit.code_key`: an edited plug-in's
+    stage recompiles its own kind only)."""
     spec, motion, key = _parts(kind)
     if key not in _compiled:
-        tag = _tag(spec)
-        observe = specialise(_observe, f"observe_{tag}", loop=True, MOTION=motion)
-        advance = advance_loop(kind, "advance")
-        run_ = specialise(_run, f"run_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
-        commands = specialise(
-            _commands, f"commands_{tag}", MOTION=motion, CONTROL=_control_of(spec.stage, tag)
+        name = _tag(spec)
+        drive = drive_loop(
+            kind, "drive", piece=f"the driver of {spec.name!r}'s stage {name} (blocks of games)"
         )
-        _compiled[key] = (observe, advance, run_, commands)
+        commands = specialise(
+            _commands, f"commands_{name}", MOTION=motion, CONTROL=_control_of(spec.stage, name),
+            piece=f"the baseline commands of {spec.name!r}'s stage {name}",
+        )  # fmt: skip
+        _compiled[key] = Driver(observe_stage(motion), drive, commands)
     return _compiled[key]
 
 
@@ -251,26 +286,25 @@ _compiled_single: dict = {}
 
 
 def compiled_single(kind: str):
-    """The driver functions of a controller kind for blocks of one game: ``(advance,
-    run)``, as in :func:`compiled`, the loop compiled with the lane count known
-    (``specialise`` with ``lanes=1``: the same kernels, each loop over lanes straight code),
-    for single games, batches run a game per block and a :class:`Stepper` of one game.  The
-    same arithmetic in the same order: the same bits as a lane of any block (tested).
-    Compiled on first use, cached on disk."""
+    """The driver loop of a controller kind for blocks of one game, as in :func:`compiled`,
+    compiled with the lane count known (``specialise`` with ``lanes=1``: the same kernels,
+    each loop over lanes straight code), for single games, batches run a game per block
+    and a :class:`Stepper` of one game.  The same arithmetic in the same order: the same
+    bits as a lane of any block (tested).  Compiled on first use, cached on disk."""
     spec, _, key = _parts(kind)
     if key not in _compiled_single:
-        tag = _tag(spec)
-        observe = compiled(kind)[0]
-        advance = advance_loop(kind, "advance1", lanes=1)
-        run_ = specialise(_run, f"run1_{tag}", parallel=True, OBSERVE=observe, ADVANCE=advance)
-        _compiled_single[key] = (advance, run_)
+        _compiled_single[key] = drive_loop(
+            kind, "drive1", lanes=1,
+            piece=f"the driver of {spec.name!r}'s stage {_tag(spec)} (one game a block)",
+        )  # fmt: skip
     return _compiled_single[key]
 
 
-def advance_loop(
-    kind: str, name: str, *, lanes: int = 0, observe_parts: dict | None = None, **bindings
-):
-    """The driver loop (``_advance``) of a controller kind, compiled as ``{name}_{tag}``.
+def drive_loop(
+    kind: str, name: str, *, lanes: int = 0, observe_parts: dict | None = None,
+    piece: str | None = None, **bindings,
+):  # fmt: skip
+    """The driver loop (:func:`_drive`) of a controller kind, compiled as ``{name}_{kind}``.
 
     The kind's stage, the motion dispatch and the observe stage (inlined: a call per
     sample would pass every array of the block) are bound; ``lanes`` as in
@@ -279,20 +313,26 @@ def advance_loop(
     ``CONTROLLER``, bound in the inlined ``_control``): ``benchmarks/stage_cost.py`` leaves
     a stage out that way."""
     spec, motion, _ = _parts(kind)
-    tag = _tag(spec)
     parts = dict(observe_parts or {})
-    inline_name = f"observe_in_{name}_{tag}" if parts else f"observe_in_{tag}"
+    inline_name = f"observe_in_{name}" if parts else "observe_in"
     observe = specialise(_observe, inline_name, inline=True, MOTION=motion, **parts)
     bind = {"MOTION": motion, "OBSERVE": observe, **bindings}
     stage = bind.pop("CONTROLLER", spec.stage)
+    tag = _tag(spec)
     control_tag = tag if stage is spec.stage else f"{name}_{tag}"
     bind["CONTROL"] = _control_of(stage, control_tag)
-    return specialise(_advance, f"{name}_{tag}", loop=True, lanes=lanes, **bind)
+    return specialise(_drive, f"{name}_{tag}", lanes=lanes, piece=piece, **bind)
 
 
 def _control_of(stage, tag: str):
     """The controller template (``_control``) with the kind's ``stage`` bound, inlined."""
     return specialise(_control, f"control_in_{tag}", inline=True, CONTROLLER=stage)
+
+
+def _tag(spec) -> str:
+    """The name a kind's compiled pieces carry: its stage's (kinds that share a stage, such
+    as ``standard`` and ``modified``, share their drivers, in the cache too)."""
+    return getattr(spec.stage, "__name__", spec.name)
 
 
 def _parts(kind: str):
@@ -301,19 +341,6 @@ def _parts(kind: str):
     spec = get_controller(kind)
     motion = motion_dispatch()
     return spec, motion, (spec.stage, motion)
-
-
-def _tag(spec) -> str:
-    """The tag the cached names of a kind's drivers carry: the hashes of its stage's source
-    file and of the motion kernels' (read from disk: computed only when compiling)."""
-    stage_name = getattr(spec.stage, "__name__", "stage")
-    return f"{stage_name}_{file_hash(spec.stage)}_{file_hash(*_motion_kernels())}"
-
-
-def _motion_kernels():
-    from .evaders import _STRATEGIES
-
-    return [s.kernel for s in _STRATEGIES.values() if s.kernel is not None] or [_limit_all]
 
 
 def games_of(batch) -> Games:
@@ -334,8 +361,53 @@ def games_of(batch) -> Games:
 def block_size(n_games: int) -> int:
     """Lanes per block for ``n_games``: up to :data:`BLOCK`, and at least one block per
     core while there are enough games (the numbers do not depend on it)."""
-    threads = max(1, int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)))
-    return max(1, min(BLOCK, math.ceil(n_games / threads)))
+    return max(1, min(BLOCK, math.ceil(n_games / numba.get_num_threads())))
+
+
+#: No robot holds given commands (the batch's and a Stepper's ``given``, ``gu``).
+_NO_GIVEN = np.zeros(0, dtype=np.bool_)
+_NO_GU = np.zeros((0, 2, 0))
+#: No games to make blocks of (a Stepper's ``idx``).
+_NO_IDX = np.zeros(0, dtype=np.int64)
+
+
+def _outputs(bsz: int, n_r: int, n_e: int, target) -> dict:
+    """The online outputs of ``bsz`` games before they run (:data:`Outputs`' fields)."""
+    return {
+        "final": np.zeros((bsz, n_r, 6)),
+        "minima": np.full((bsz, 3), np.inf),
+        "minima_t": np.full((bsz, 3), np.nan),
+        "contact_t": np.full((bsz, 3), np.nan),
+        "status": np.zeros(bsz, dtype=np.int64),
+        "fail_robot": np.full(bsz, -1, dtype=np.int64),
+        "fail_time": np.full(bsz, np.nan),
+        "encircle_t": np.full(bsz, np.nan),
+        "encircle_t_evader": np.full((bsz, n_e), np.nan),
+        "group_final": np.ascontiguousarray(target, dtype=np.int64).copy(),
+    }
+
+
+def _on_threads(drive, S0, W0, args: tuple, nz: int, tol: tuple, outs) -> None:
+    """A batch through ``drive`` (a :func:`_drive`): its blocks (``args`` ends with the
+    games ``idx`` and the block size), split in contiguous runs of blocks over
+    ``numba.get_num_threads()`` threads (a few runs per thread, for the balance).  The
+    loop releases the GIL, and each block writes only its own games' rows, so the numbers
+    do not depend on the split."""
+    idx, lanes = args[-2], args[-1]
+    n_blocks = -(-len(idx) // lanes)
+    threads = min(numba.get_num_threads(), n_blocks)
+    if threads <= 1:
+        drive(S0, W0, *args, 0, n_blocks, nz, tol, outs)
+        return
+    cuts = np.linspace(0, n_blocks, min(n_blocks, 4 * threads) + 1).astype(np.int64)
+    with ThreadPoolExecutor(threads) as pool:
+        jobs = [
+            pool.submit(drive, S0, W0, *args, int(a), int(b), nz, tol, outs)
+            for a, b in zip(cuts[:-1], cuts[1:], strict=True)
+            if b > a
+        ]
+        for job in jobs:
+            job.result()
 
 
 def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None = None):
@@ -359,18 +431,7 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
         np.empty((bsz, n_rec, n_p), dtype=np.int64),
         np.empty((bsz, n_rec_o, n_o, 2)),
     )
-    out = {
-        "final_state": np.zeros((bsz, n_r, 6)),
-        "minima": np.full((bsz, 3), np.inf),
-        "minima_t": np.full((bsz, 3), np.nan),
-        "contact_t": np.full((bsz, 3), np.nan),
-        "status": np.zeros(bsz, dtype=np.int64),
-        "fail_robot": np.full(bsz, -1, dtype=np.int64),
-        "fail_time": np.full(bsz, np.nan),
-        "encircle_t": np.full(bsz, np.nan),
-        "encircle_t_evader": np.full((bsz, n_e), np.nan),
-        "group_final": batch.target.copy(),
-    }
+    outs = Outputs(**_outputs(bsz, n_r, n_e, batch.target))
     full = sim.model == "full"
     euler = sim.integrator == "euler"
     groups: dict = {}
@@ -381,13 +442,17 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
         idx = np.asarray(members, dtype=np.int64)
         lanes = block or block_size(len(idx))
         # a block of one game: the loop compiled for exactly one lane
-        run_ = compiled_single(kind)[1] if lanes == 1 else compiled(kind)[2]
-        run_(
-            G, idx, lanes, n_e, spec.state_size, float(tol[0]),
-            float(tol[1]), rec, n_steps, full, euler, measured, out["final_state"],
-            out["minima"], out["minima_t"], out["contact_t"], out["status"], out["fail_robot"],
-            out["fail_time"], out["encircle_t"], out["encircle_t_evader"], out["group_final"],
+        drive = compiled_single(kind) if lanes == 1 else compiled(kind).drive
+        # the loop's own block argument, unused by a batch (it makes its blocks): one of
+        # the batch's, so that the types are the environments' (one compiled signature)
+        S0, W0 = make_block(G, idx[:1], n_e, spec.state_size, 1.0, 1.0)
+        args = (
+            G, rec, n_e, np.int64(0), n_steps, full, euler, measured, np.int64(0), _NO_GIVEN,
+            _NO_GU, idx, lanes,
         )  # fmt: skip
+        _on_threads(drive, S0, W0, args, spec.state_size, (float(tol[0]), float(tol[1])), outs)
+    out = outs._asdict()
+    out["final_state"] = out.pop("final")
     out["minima"] = np.sqrt(out["minima"])
     out["t"] = np.arange(n_rec) * record_every * sim.dt
     out["state"], out["command"], out["torque"], out["group"] = (
@@ -445,12 +510,15 @@ class Stepper:
         self.euler = batch.simulation.integrator == "euler"
         self.n_steps = batch.simulation.n_steps if n_steps is None else int(n_steps)
         self.dt = batch.simulation.dt
-        self._no_given = np.zeros(0, dtype=np.bool_)
-        self._no_gu = np.zeros((0, 2, 0))
+        self._no_given = _NO_GIVEN
+        self._no_gu = _NO_GU
         self.tol = (float(tol[0]), float(tol[1]))
-        self._observe, self._advance, _, self._commands = compiled(kind)
+        self._observe, self._drive, self._commands = compiled(kind)
         if batch.size == 1:  # one game: its loop compiled for one lane (the same bits)
-            self._advance = compiled_single(kind)[0]
+            self._drive = compiled_single(kind)
+        # the loop's batch arguments, unused when stepping (types as a batch's: one
+        # compiled signature for both)
+        self._outs = Outputs(**_outputs(0, batch.n_robots, self.n_e, batch.target[:0]))
         self._rec = Record(
             0, np.zeros((0, 0, 1, 6)), np.zeros((0, 0, 1, 2)), np.zeros((0, 0, 1, 2)),
             np.zeros((0, 0, 1), dtype=np.int64), np.zeros((0, 0, 1, 2)),
@@ -463,7 +531,8 @@ class Stepper:
         self.S, self.W = make_block(
             self.G, lanes, self.n_e, self.spec.state_size, self.tol[0], self.tol[1]
         )
-        self._observe(self.S, self.W, self.G, self.n_p, self.n_e, 0)
+        self._z_after: tuple | None = None
+        self._observe(self.S, self.W, self.G, self.n_p, self.n_e, np.int64(0))
         self.raw = np.zeros((self.n_e, 2, self.batch.size))
 
     @property
@@ -480,7 +549,14 @@ class Stepper:
         """What the baseline would command now, ``(R, 2, B)`` (m/s, before the limit): the
         evaders' motions (strategy or schedule) and the controller kind's stage."""
         S = self.S
+        # a query: the controller's memory (S.z) is left as it was.  Where the driver then
+        # runs the controller itself (advance with `given`) it advances the memory once, as
+        # in a game; where the commands are given (the query's are the baseline's), the
+        # memory after the query is the sample's (kept for advance)
+        z = S.z.copy()
         self._commands(S, self.W, self.G, self.n_p, self.n_e, self.full, self.measured, self.raw)
+        self._z_after = (self.k, S.z.copy())
+        S.z[:] = z
         out = np.empty((self.batch.n_robots, 2, self.batch.size))
         out[: self.n_p, 0] = S.ux[: self.n_p]
         out[: self.n_p, 1] = S.uy[: self.n_p]
@@ -502,6 +578,8 @@ class Stepper:
             S.uy[:] = commands[:, 1]
             _limit_all(S, self.W)
             hold, flags, gu = 1, self._no_given, self._no_gu
+            if self._z_after is not None and self._z_after[0] == self.k:
+                S.z[:] = self._z_after[1]  # the controller's memory as the query left it
         else:
             hold = 2
             flags = np.ascontiguousarray(given, dtype=np.bool_)
@@ -514,45 +592,20 @@ class Stepper:
                     f"`given` must be (R,) = ({self.batch.n_robots},) and `commands` (R, 2, B), "
                     f"got {flags.shape} and {gu.shape}"
                 )
+        self._z_after = None
         return int(
-            self._advance(
-                S,
-                self.W,
-                self.G,
-                self._rec,
-                self.n_p,
-                self.n_e,
-                k1,
-                self.n_steps,
-                self.full,
-                self.euler,
-                self.measured,
-                hold,
-                flags,
-                gu,
+            self._drive(
+                S, self.W, self.G, self._rec, self.n_e, k1, self.n_steps, self.full,
+                self.euler, self.measured, hold, flags, gu, _NO_IDX, 1, 0, 0, 0, self.tol,
+                self._outs,
             )  # fmt: skip
         )
 
     def outputs(self) -> dict:
         """The online outputs so far (as :func:`run` returns them)."""
-        bsz, n_r = self.batch.size, self.batch.n_robots
-        out = {
-            "final_state": np.zeros((bsz, n_r, 6)),
-            "minima": np.full((bsz, 3), np.inf),
-            "minima_t": np.full((bsz, 3), np.nan),
-            "contact_t": np.full((bsz, 3), np.nan),
-            "status": np.zeros(bsz, dtype=np.int64),
-            "fail_robot": np.full(bsz, -1, dtype=np.int64),
-            "fail_time": np.full(bsz, np.nan),
-            "encircle_t": np.full(bsz, np.nan),
-            "encircle_t_evader": np.full((bsz, self.n_e), np.nan),
-            "group_final": self.batch.target.copy(),
-        }
-        store_block(
-            self.S, self.W, self.n_e, out["final_state"], out["minima"], out["minima_t"],
-            out["contact_t"], out["status"], out["fail_robot"], out["fail_time"],
-            out["encircle_t"], out["encircle_t_evader"], out["group_final"],
-        )  # fmt: skip
+        out = _outputs(self.batch.size, self.batch.n_robots, self.n_e, self.batch.target)
+        store_block(self.S, self.W, self.n_e, *out.values())
+        out["final_state"] = out.pop("final")
         out["minima"] = np.sqrt(out["minima"])
         return out
 
@@ -619,8 +672,8 @@ def controller_command(
     G, S, W, n_e = _block_at(
         positions, n_pursuers, obstacles, obstacle_radius, group, esc, robot, evader_velocity
     )
-    observe, _, _, commands = compiled(esc.kind)
-    observe(S, W, G, n_pursuers, n_e, 0)
+    observe, _, commands = compiled(esc.kind)
+    observe(S, W, G, n_pursuers, n_e, np.int64(0))
     commands(S, W, G, n_pursuers, n_e, True, esc.target_velocity == "measured",
              np.zeros((n_e, 2, 1)))  # fmt: skip
     return np.stack([S.ux[:n_pursuers, 0], S.uy[:n_pursuers, 0]], axis=1)

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from ._jit import file_hash, kernel, specialise
+from ._jit import kernel, specialise
 from .errors import ScenarioError
 from .stages import clip_speed
 
@@ -345,14 +345,14 @@ _dispatch = None
 def motion_dispatch():
     """The compiled dispatch over the registered strategies, ``(kind, ...) -> (vx, vy,
     wpi)``: a chain of one comparison per strategy, made from the registry (no hand-written
-    if/elif), with its name hashed from the strategies' sources."""
+    if/elif)."""
     global _dispatch
     if _dispatch is None:
         link = specialise(_chain_end, "motion_end", inline=True)
         for s in _STRATEGIES.values():
             if s.kernel is None:
                 continue
-            tag = f"motion_{s.name}_{_IDS[s.name]}_{file_hash(s.kernel)}_{link.__name__}"
+            tag = f"motion_{s.name}_{link.__name__}"
             link = specialise(
                 _chain_link, tag[:120], inline=True, KIND_ID=_IDS[s.name], KERNEL=s.kernel,
                 NEXT=link,

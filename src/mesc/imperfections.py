@@ -65,7 +65,7 @@ import numpy as np
 from numba.core import types
 from numba.extending import intrinsic
 
-from ._jit import kernel, n_lanes
+from ._jit import jit, kernel, n_lanes
 from ._trig import sincos
 from .params import ROW
 from .robot import earth_velocity
@@ -239,7 +239,7 @@ def block_flags(P, flags):
     )
 
 
-@kernel
+@jit
 def stream_keys(P, n_obj):
     """The keys (:func:`stream_key`) of every stream, object and lane of a block:
     (streams, objects, lanes) from the parameter columns ``P`` (objects: the robots, then

@@ -58,13 +58,12 @@ import inspect
 import math
 import sys
 from dataclasses import dataclass, fields, is_dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from ._jit import file_hash, kernel, n_lanes, specialise
+from ._jit import kernel, n_lanes, specialise
 from .errors import ParameterError
 from .params import ROW, field_rows
 from .robot import earth_velocity
@@ -158,17 +157,8 @@ def _check_function(name: str, role: str, func: Any, args: tuple[str, ...]) -> A
             f"plug-in {name!r}: `{role}` must take {len(args)} arguments "
             f"({', '.join(args)}), got ({', '.join(sig.parameters)})"
         )
-    try:
-        has_file = Path(inspect.getfile(py)).exists()
-    except (TypeError, OSError):
-        has_file = False
-    if has_file:
-        return kernel(py)
-    # numba caches only functions with a source file: one made by exec is compiled anew
-    # in every process (the driver's cache names carry its code's hash, file_hash)
-    from numba import njit
-
-    return njit(inline="always", nogil=True, error_model="numpy")(py)
+    # cached by its code (mesc._jit.code_key), with a source file or without (exec)
+    return kernel(py)
 
 
 def _probe(name: str, role: str, func: Any, values: tuple) -> None:
@@ -343,7 +333,7 @@ def pairwise_controller(
     if obstacle is not None:
         ok = _check_function(name, "obstacle", obstacle, OBSTACLE_ARGS)
         _probe(name, "obstacle", ok, (0.0, 0.0, 1.0, 1.0, 1.4, 0.5, p0))
-    tag = f"plugin_{name}_{file_hash(*(f for f in (target, neighbour, obstacle) if f))}"
+    tag = f"plugin_{name}"
     stage = specialise(
         _pairwise_stage, tag[:100], inline=True, TARGET=tk,
         NEIGHBOUR=nk if nk is not None else _zero_neighbour,
@@ -395,9 +385,7 @@ def evader_strategy(
     ck = _check_function(name, "command", command, EVADER_ARGS)
     pos = np.zeros((2, 1))
     _probe(name, "command", ck, (1.0, 1.0, pos, pos, 2, 0, 0.0, 0.0, np.zeros(3)))
-    link = specialise(
-        _evader_link, f"evader_{name}_{file_hash(command)}"[:100], inline=True, COMMAND=ck
-    )
+    link = specialise(_evader_link, f"evader_{name}"[:100], inline=True, COMMAND=ck)
     names = [f.name for f in fields(params)]
 
     def pack(obj):

@@ -87,30 +87,6 @@ def check_record_size(game: Scenario, doubles_per_sample: int = 40) -> None:
         )
 
 
-def kernels_cold(kinds: tuple[str, ...] = ("modified",)) -> bool:
-    """Whether the on-disk cache lacks the compiled driver of the controller ``kinds`` (the
-    first run of this source tree: compiling).  A cheap look for the driver's cache index
-    in :data:`mesc._jit.CACHE_DIR`; ``NUMBA_DISABLE_JIT`` is respected."""
-    from ._jit import CACHE_DIR
-
-    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
-        return False
-    from .controllers import get_controller
-
-    for kind in kinds:
-        stage = getattr(get_controller(kind).stage, "__name__", "stage")
-        if not any(CACHE_DIR.rglob(f"*run_{stage}_*.nbi")):
-            return True
-    return False
-
-
-def compile_note(say: Callable[[str], None] | None, kinds: tuple[str, ...] = ("modified",)) -> None:
-    """Say that the kernels are being compiled, if the cache of the driver of ``kinds`` is
-    cold."""
-    if say is not None and kernels_cold(kinds):
-        say("compiling kernels (first run of this mesc, a few minutes; cached afterwards)...")
-
-
 def _metrics(result: Result, sc: Scenario) -> dict:
     if sc.kind == "autopilot":
         from .experiments import metrics_a
@@ -161,7 +137,6 @@ def run_to_folder(
         )
     with atomic_folder(out, force=force, protect=protect) as tmp:
         say(f"running {describe(game)}")
-        compile_note(progress, (game.controller.kind,))
         result = simulate(game)
         metrics = _metrics(result, game)
         (tmp / "metrics.json").write_text(

@@ -784,7 +784,7 @@ def record_rest(S, W, rec):
     """The rows of the recording after the block's last sample ``S.k[0]``, where every lane
     failed before the end: as a failed game's (:func:`record_gap`)."""
     # a function of its own, not a kernel: inlined into the prange loop of
-    # mesc.driver._run (numba 0.68), its stores were lost (tests/test_engine.py)
+    # mesc.driver._drive (numba 0.68), its stores were lost (tests/test_engine.py)
     if rec.every <= 0:
         return
     timed = obstacles_timed(rec)

@@ -11,9 +11,6 @@ observation, a zero reward and no episode end, and ignores its action.
 
 from __future__ import annotations
 
-import os
-import sys
-
 import numpy as np
 
 from ..errors import ParameterError
@@ -21,32 +18,6 @@ from .batched import GameBatch, lane_indices
 
 #: Game seeds are drawn below this bound (as the single environments draw them).
 SEED_BOUND = 2**31 - 1
-
-_announced: set[tuple[str, bool]] = set()
-
-
-def announce_compile(kind: str, n_games: int) -> None:
-    """Say once per process and kind when the driver loop a block of ``n_games`` games steps
-    with is about to be compiled (not cached)."""
-    one = n_games == 1
-    if (kind, one) in _announced:
-        return
-    _announced.add((kind, one))
-    from ..driver import compiled, compiled_single
-
-    # a block of one game steps with the loop compiled for one lane (driver.Stepper)
-    advance = compiled_single(kind)[0] if one else compiled(kind)[1]
-    try:  # numba's cache index of the compiled driver (private attributes: best effort)
-        cached = os.path.exists(advance._cache._cache_file._index_path)
-    except AttributeError:  # pragma: no cover - another numba version
-        return
-    if not cached and not advance.overloads:
-        print(
-            f"mesc.envs: compiling the simulation driver for controller kind {kind!r} "
-            "(a few minutes on first use; cached on disk afterwards)",
-            file=sys.stderr,
-            flush=True,
-        )
 
 
 def lane_seeds(seed, n: int) -> list[int | None]:
@@ -108,7 +79,6 @@ class Lanes:
         n = self.batch.num_envs
         per = lane_seeds(seed, n)
         games = [self._game_seed(b, per[b]) for b in range(n)]
-        announce_compile(self.batch.template.controller.kind, n)
         self.batch.reset(games)
         self.pending[:] = False
         self.n_pending = 0
