@@ -59,3 +59,38 @@ def test_a_failing_512_bit_child_is_a_clear_error(monkeypatch):
     monkeypatch.setattr(bench.sys, "executable", "false")
     with pytest.raises(MescError, match="512-bit measurement failed in its child process"):
         bench.wide_lane_rate(4, 5, 1)
+
+
+def test_compile_bench_runs_each_kind_in_a_fresh_process_on_one_empty_cache(monkeypatch):
+    """`mesc bench --compile`: a process per kind and phase (empty cache, then full), all
+    on one new temporary cache; the table has a row per compiled piece and a total per
+    process (the children are faked here: a real one compiles for a minute)."""
+    import json
+    import os
+    from types import SimpleNamespace
+
+    from mesc import bench
+
+    calls = []
+
+    def fake_run(cmd, env, **kw):
+        calls.append((cmd[-1], env["MESC_CACHE_DIR"], os.listdir(env["MESC_CACHE_DIR"])))
+        pieces = [["the driver", 12.5]] if len(calls) <= 2 else []
+        out = {"pieces": pieces, "seconds": 13.0 if pieces else 0.5, "peak_MB": 500.0}
+        return SimpleNamespace(stdout=json.dumps(out) + "\n")
+
+    monkeypatch.setattr(bench.subprocess, "run", fake_run)
+    r = bench.run_compile_bench(("modified", "robust"))
+    assert [c[0] for c in calls] == ["modified", "robust", "modified", "robust"]
+    assert len({c[1] for c in calls}) == 1 and calls[0][2] == []  # one cache, empty at first
+    assert not os.path.exists(calls[0][1])  # removed afterwards
+    text = bench.format_compile_bench(r)
+    assert text.count("| the driver | 12.5 |") == 2
+    assert "| modified | full | **all of the kind's paths** | **0.5** | 500 MB |" in text
+    # the built-in kinds by default, one per stage (standard and modified share theirs)
+    monkeypatch.setattr(bench.subprocess, "run", fake_run)
+    calls.clear()
+    bench.run_compile_bench()
+    kinds = [c[0] for c in calls[: len(calls) // 2]]
+    assert len(kinds) == len(set(kinds)) and len(kinds) == 5
+    assert not ({"standard", "modified"} <= set(kinds))
