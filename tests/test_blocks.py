@@ -196,17 +196,17 @@ def test_schedules_with_segments_fast_evaders_and_moving_obstacles():
     _same(games)
 
 
-def test_games_and_environments_call_one_compiled_driver_loop():
+def test_games_and_environments_compile_each_driver_loop_once():
     """A game (``mesc.driver.run``) and the environments' stepping (``Stepper``) call the
-    driver's observation and loop with the same argument types: a kind is compiled once
-    for both (numba compiles a literal argument, such as a constant ``0``, as a signature of
-    its own, minutes of compilation each)."""
-    from mesc.driver import compiled, compiled_single
+    driver's observation and loops with one signature each: numba compiles a literal
+    argument, such as a constant ``0``, as a signature of its own (tens of seconds each)."""
+    from mesc.driver import compiled, compiled_single, step_loop
     from warm_cache import warm  # games and Stepper steps of the kind
 
     warm("modified")
     observe, drive = compiled("modified")[:2]
-    for fn in (observe, drive, compiled_single("modified")):  # the last: blocks of one
+    loops = (compiled_single("modified"), step_loop("modified"), step_loop("modified", 1))
+    for fn in (observe, drive, *loops):  # blocks of any size and of one game
         # what this process compiled or loaded, and what the disk cache holds (a driver
         # loaded from the cache does not load the loop it calls: its index tells)
         sigs = [str(s) for s in fn.signatures]

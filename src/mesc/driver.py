@@ -300,9 +300,29 @@ def compiled_single(kind: str):
     return _compiled_single[key]
 
 
+_stepping: dict = {}
+
+
+def step_loop(kind: str, lanes: int = 0):
+    """The driver loop of a controller kind as the environments' :class:`Stepper` calls it:
+    :func:`_drive` compiled once more without reference counting (``lanes`` 1: for a
+    Stepper of one game).  Compiled with reference counting (a batch's blocks are made in
+    the loop), every call from Python wrapped each of the block's 120 arrays in a memory
+    record: 11 us more per environment step (0.7x the env-steps/s at B = 1).  A Stepper
+    never asks it to make blocks (``b1 == b0``), the one thing that needs the counting."""
+    spec, _, key = _parts(kind)
+    if (key, lanes) not in _stepping:
+        one = " (one game)" if lanes else ""
+        _stepping[key, lanes] = drive_loop(
+            kind, "step1" if lanes else "step", lanes=lanes, loop=True,
+            piece=f"the environments' loop of {spec.name!r}'s stage {_tag(spec)}{one}",
+        )  # fmt: skip
+    return _stepping[key, lanes]
+
+
 def drive_loop(
     kind: str, name: str, *, lanes: int = 0, observe_parts: dict | None = None,
-    piece: str | None = None, **bindings,
+    piece: str | None = None, loop: bool = False, **bindings,
 ):  # fmt: skip
     """The driver loop (:func:`_drive`) of a controller kind, compiled as ``{name}_{kind}``.
 
@@ -321,7 +341,7 @@ def drive_loop(
     tag = _tag(spec)
     control_tag = tag if stage is spec.stage else f"{name}_{tag}"
     bind["CONTROL"] = _control_of(stage, control_tag)
-    return specialise(_drive, f"{name}_{tag}", lanes=lanes, piece=piece, **bind)
+    return specialise(_drive, f"{name}_{tag}", lanes=lanes, piece=piece, loop=loop, **bind)
 
 
 def _control_of(stage, tag: str):
@@ -513,9 +533,9 @@ class Stepper:
         self._no_given = _NO_GIVEN
         self._no_gu = _NO_GU
         self.tol = (float(tol[0]), float(tol[1]))
-        self._observe, self._drive, self._commands = compiled(kind)
-        if batch.size == 1:  # one game: its loop compiled for one lane (the same bits)
-            self._drive = compiled_single(kind)
+        self._observe, _, self._commands = compiled(kind)
+        # one game: its loop compiled for one lane (the same bits)
+        self._drive = step_loop(kind, lanes=1 if batch.size == 1 else 0)
         # the loop's batch arguments, unused when stepping (types as a batch's: one
         # compiled signature for both)
         self._outs = Outputs(**_outputs(0, batch.n_robots, self.n_e, batch.target[:0]))

@@ -135,8 +135,15 @@ def run_ensemble(scenario: Scenario, spec: EnsembleSpec, record_every: int = 0) 
     -------
     Result
         The batch of ``spec.runs`` games (blown-up games raise, as in :func:`simulate`).
+
+    Notes
+    -----
+    The games run a game per block (the single games' driver; the same numbers as in
+    blocks of many, bit for bit): a paper ensemble (96 games) takes a fraction of a second
+    either way, and the driver for blocks of many games would first be compiled for about
+    a minute on a cold cache (docs/architecture.md#compile-time-and-the-cache).
     """
-    return simulate(jittered(scenario, spec), record_every=record_every)
+    return simulate(jittered(scenario, spec), record_every=record_every, block=1)
 
 
 def _wilson(hits: int, n: int, z: float = 1.959963984540054) -> list[float] | None:
@@ -336,7 +343,7 @@ def variant_statistics(scenarios: list[Scenario], spec: EnsembleSpec) -> list[di
     games: list[Scenario] = []
     for sc in scenarios:
         games += [sc, *jittered(sc, spec)]
-    res = simulate(games, record_every=0, check=False)
+    res = simulate(games, record_every=0, check=False, block=1)  # as run_ensemble
     size = 1 + spec.runs
     out = []
     for n in range(len(scenarios)):
