@@ -83,8 +83,14 @@ def test_kind_policies_through_the_action_path_follow_the_engine():
     game of ``simulate`` to the rounding of the commands."""
     sc = mesc.shipped("C1")
     sc = sc.replace(simulation=sc.simulation.replace(duration=10.0, record_every=0))
+    _default_policies_play_simulate(sc, 1e-6)
+
+
+def _default_policies_play_simulate(sc, atol: float, **kwargs) -> None:
+    """Every acting agent of ``parallel_env(sc, **kwargs)`` on its default policy: the
+    final positions of ``mesc.simulate(sc)`` within ``atol`` (m)."""
     env = me.parallel_env(
-        sc, frame_skip=1, terminate_on_encircle=False, terminate_on_collision=False
+        sc, frame_skip=1, terminate_on_encircle=False, terminate_on_collision=False, **kwargs
     )
     obs, _ = env.reset()
     pol = me.default_policies(env)
@@ -92,7 +98,7 @@ def test_kind_policies_through_the_action_path_follow_the_engine():
         obs, *_ = env.step({a: pol[a](obs[a]) for a in env.agents})
     ref = mesc.simulate(sc, record_every=0)
     np.testing.assert_allclose(
-        env.game.native_state()[0][:, :2], ref.final_state[0][:, :2], atol=1e-6
+        env.game.native_state()[0][:, :2], ref.final_state[0][:, :2], atol=atol, rtol=0
     )
 
 
@@ -214,14 +220,4 @@ def test_every_kind_in_every_agents_mode_plays_the_game_of_simulate(kind, mode):
         simulation=sc.simulation.replace(duration=2.0, record_every=0),
     )
     agents = {} if _MODES[mode] is None else {"agents": _MODES[mode]}
-    env = me.parallel_env(
-        sc, frame_skip=1, terminate_on_encircle=False, terminate_on_collision=False, **agents
-    )
-    obs, _ = env.reset()
-    pol = me.default_policies(env)
-    while env.agents:
-        obs, *_ = env.step({a: pol[a](obs[a]) for a in env.agents})
-    ref = mesc.simulate(sc, record_every=0)
-    np.testing.assert_allclose(
-        env.game.native_state()[0][:, :2], ref.final_state[0][:, :2], atol=1e-5, rtol=0
-    )
+    _default_policies_play_simulate(sc, 1e-5, **agents)

@@ -138,3 +138,31 @@ def test_editing_eq_25_26_changes_run_and_sweep_alike(tmp_path):
     edited = _numbers(pkg, tmp_path / "b")
     assert edited[0] == edited[1]
     assert edited[0] != original[0]
+
+
+def test_a_plug_in_helper_module_is_part_of_the_key(tmp_path):
+    """A law that calls a compiled helper through its module (``h.f``) has a key that
+    changes when the helper is edited (the module's attributes the law names are hashed:
+    any module but the libraries numba implements itself)."""
+    code = (
+        "import sys; sys.path.insert(0, sys.argv[1])\n"
+        "import law\n"
+        "from mesc import _jit\n"
+        "print(_jit.code_key(_jit.kernel(law.term)))\n"
+    )
+    (tmp_path / "law.py").write_text(
+        "import helper as h\n\ndef term(x):\n    return h.f(x) + 1.0\n"
+    )
+
+    def key(body: str) -> str:
+        (tmp_path / "helper.py").write_text(
+            f"from numba import njit\n\n@njit\ndef f(x):\n    return {body}\n"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True,
+            check=True, env=dict(os.environ, PYTHONDONTWRITEBYTECODE="1"),
+        )  # fmt: skip
+        return out.stdout.strip().splitlines()[-1]
+
+    assert key("2.0 * x") == key("2.0 * x")
+    assert key("2.0 * x") != key("2.5 * x")

@@ -67,6 +67,10 @@ CACHE_DIR = cache_root() / f"numba-py{sys.version_info[0]}{sys.version_info[1]}"
 # ---------------------------------------------------------------- the key of a function
 
 _KEYS: dict[int, tuple[object, str]] = {}
+#: Modules whose functions numba implements itself (its version is in the cache's index):
+#: the key records their names only.  Any other module a function reads (mesc's, a
+#: plug-in's helpers) contributes the attributes the function names.
+_LIBRARIES = frozenset({"numpy", "numba", "math", "cmath", "operator", "llvmlite", "scipy"})
 _BUSY = object()
 
 
@@ -114,9 +118,9 @@ def _value_key(v, names: set[str], depth: int = 0) -> str:
             f"T{type(v).__qualname__}(" + ",".join(_value_key(x, names, depth + 1) for x in v) + ")"
         )
     if isinstance(v, types.ModuleType):
-        if not v.__name__.split(".")[0] == "mesc":
-            return "M" + v.__name__  # a library (numpy, math): numba's version covers it
-        # a mesc module: the attributes the code may read of it (``stg.sense``)
+        if v.__name__.split(".")[0] in _LIBRARIES:
+            return "M" + v.__name__  # numba compiles their functions: its version covers it
+        # mesc's or a plug-in's module: the attributes the code may read of it (``stg.sense``)
         parts = [
             f"{n}={_value_key(getattr(v, n), names, depth + 1)}"
             for n in sorted(names)
