@@ -166,3 +166,30 @@ def test_a_plug_in_helper_module_is_part_of_the_key(tmp_path):
 
     assert key("2.0 * x") == key("2.0 * x")
     assert key("2.0 * x") != key("2.5 * x")
+
+
+def test_a_kernel_handed_a_dispatcher_recompiles_in_another_process(tmp_path):
+    """A kernel with a dispatcher among its argument types (as the stages are handed the
+    motion dispatch) has cache entries another process cannot match nor pickle again:
+    the second process, whose caller's code differs, compiles it and saves it anyway
+    (it failed with ``ReferenceError: underlying object has vanished``)."""
+    (tmp_path / "mod.py").write_text(
+        "from mesc._jit import jit, kernel, specialise\n\n"
+        "def _g(x):\n    return x + ONE\n\n"
+        "g = specialise(_g, 'g_made', inline=True, ONE=1.0)  # made, as the motion dispatch\n\n"
+        "@kernel\ndef apply(F, x):\n    return F(x)\n\n"
+        "@jit\ndef top(x):\n    return apply(g, x) * SCALE\n\n"
+        "SCALE = float(open(__file__.replace('mod.py', 'scale.txt')).read())\n"
+    )
+    code = "import sys; sys.path.insert(0, sys.argv[1]); import mod; print(mod.top(1.0))"
+    # numba keeps the last 128 dispatchers it unpickles alive: none here, so that the
+    # first process's entry loses its dispatcher at once, as it does in a large cache
+    env = dict(os.environ, MESC_CACHE_DIR=str(tmp_path / "cache"), NUMBA_FUNCTION_CACHE_SIZE="0")
+    for scale, want in (("2.0", 4.0), ("3.0", 6.0)):
+        (tmp_path / "scale.txt").write_text(scale)
+        out = subprocess.run(
+            [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True,
+            env=env,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr[-1500:]
+        assert float(out.stdout.strip().splitlines()[-1]) == want

@@ -257,7 +257,15 @@ class CodeCache(FunctionCache):
 
     def save_overload(self, sig, data):
         self._ready()
-        super().save_overload(sig, data)
+        try:
+            super().save_overload(sig, data)
+        except ReferenceError:
+            # an entry saved by another process for a signature with a dispatcher among
+            # its argument types (the motion dispatch a stage is handed) cannot be pickled
+            # again once that dispatcher is gone; such an entry never matches another
+            # process's dispatcher anyway: start the index afresh
+            self._cache_file.flush()
+            super().save_overload(sig, data)
 
     def flush(self) -> None:
         self._ready()
