@@ -71,7 +71,6 @@ _KEYS: dict[int, tuple[object, str]] = {}
 #: the key records their names only.  Any other module a function reads (mesc's, a
 #: plug-in's helpers) contributes the attributes the function names.
 _LIBRARIES = frozenset({"numpy", "numba", "math", "cmath", "operator", "llvmlite", "scipy"})
-_BUSY = object()
 
 
 def _code_bytes(code: types.CodeType, h, doc) -> None:
