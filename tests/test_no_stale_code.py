@@ -48,7 +48,9 @@ import json
 from mesc import _jit, driver
 out = {}
 for kind in ("modified", "robust", "true_esc", "pure_pursuit", "apollonius"):
-    for fn in (*driver.compiled(kind), driver.compiled_single(kind)):
+    pieces = (*driver.compiled(kind), driver.compiled_single(kind),
+              driver.control_stage(kind, 0), driver.control_stage(kind, 1))
+    for fn in pieces:
         out[fn.py_func.__qualname__] = _jit.code_key(fn)
 print(json.dumps(out))
 """
@@ -77,11 +79,12 @@ def test_the_cache_key_is_the_code_a_function_reaches(tmp_path):
     """The rules of mesc._jit.code_key, on the drivers of every built-in kind: a copy of
     the package elsewhere has the same keys (a second checkout shares the cache); an edit
     of a module without compiled code (the CLI) changes none; an edit of one kind's law
-    changes that kind's only; an edit of a shared stage (the autopilot) changes every
-    kind's; a docstring edit changes none."""
+    changes that kind's controller only; an edit of a shared stage (the integrator)
+    changes the shared loops; a docstring edit changes none."""
     here = _keys(SRC.parent)
-    # 5 kinds x (drive, commands, drive1), and the one shared observation
-    assert len(here) == 5 * 3 + 1 and len(set(here.values())) == len(here)
+    # 5 kinds x (the controller for blocks of any size and of one game), and what every
+    # kind shares: the observation, the baseline commands, the loops (blocks, one game)
+    assert len(here) == 5 * 2 + 4 and len(set(here.values())) == len(here)
     assert _keys(_edited(tmp_path, "same", "cli.py", "", "")) == here
     cli = _edited(tmp_path, "cli", "cli.py", "import argparse\n", "import argparse  # x\nX = 1\n")
     assert _keys(cli) == here
@@ -98,8 +101,9 @@ def test_the_cache_key_is_the_code_a_function_reaches(tmp_path):
     assert changed and all("robust" in k for k in changed), changed
     shared = _edited(tmp_path, "shared", "integrate.py", "0.5 * ", "0.5000001 * ")
     changed = {k for k, v in _keys(shared).items() if v != here[k]}
-    # the plant is stepped in every kind's loop, not in the observation or the commands
-    assert changed == {k for k in here if k.startswith("drive")}, sorted(changed)
+    # the plant is stepped in the loops, not in the observation, the commands or the
+    # controllers
+    assert changed == {"drive", "drive1"}, sorted(changed)
 
 
 def test_an_edit_of_a_module_without_compiled_code_recompiles_nothing(tmp_path):

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from numba.core import cgutils
 from numba.core import event as _event
 from numba.core.caching import (
     CompileResultCacheImpl,
@@ -46,6 +47,7 @@ from numba.core.caching import (
     _CacheLocator,
 )
 from numba.core.registry import CPUDispatcher
+from numba.extending import intrinsic
 
 
 def cache_root() -> Path:
@@ -432,10 +434,59 @@ def _fixed_lanes(func, lanes: int, memo: dict):
 #: operation each) cost more than a sample of a single game.
 jit_loop = _cached({"_nrt": False})
 
+@intrinsic
+def address_of(typingctx, value):
+    """A pointer (``voidptr``) to a copy of ``value`` (a block's named tuple of arrays) in
+    the caller's frame: what a stage called through its address is handed, 2 words instead
+    of the tuple's hundreds (passed by value, they made a call 0.45 us, twice a sample of a
+    game; through the pointer, a few ns).  The copy lives as long as the calling function."""
+
+    def codegen(context, builder, signature, args):
+        slot = cgutils.alloca_once_value(builder, args[0])
+        return builder.bitcast(slot, cgutils.voidptr_t)
+
+    return numba.types.voidptr(value), codegen
+
+
+@intrinsic
+def value_at(typingctx, ptr, ty):
+    """The value of numba type ``ty`` that :func:`address_of` stored at ``ptr``."""
+    target = ty.instance_type
+
+    def codegen(context, builder, signature, args):
+        slot = builder.bitcast(args[0], context.get_value_type(target).as_pointer())
+        return builder.load(slot)
+
+    return target(ptr, ty), codegen
+
+
+@intrinsic
+def function_at(typingctx, addr, fty):
+    """The first-class function of numba type ``fty`` (a ``FunctionType``) whose C wrapper
+    is at ``addr`` (int64): a compiled function handed to a loop as a plain integer, which
+    a call from Python unboxes for nothing (numba's own first-class function argument costs
+    about 5 us a call to unbox, a sixth of an environment step)."""
+    target = fty.instance_type
+
+    def codegen(context, builder, signature, args):
+        fn = cgutils.create_struct_proxy(target)(context, builder)
+        fn.c_addr = builder.inttoptr(args[0], cgutils.voidptr_t)
+        fn.py_addr = cgutils.get_null_value(cgutils.voidptr_t)
+        fn.jit_addr = cgutils.get_null_value(cgutils.voidptr_t)  # null: call the C wrapper
+        return fn._getvalue()
+
+    return target(addr, fty), codegen
+
+
+#: Decorator for a stage called through its address (a first-class function argument:
+#: :func:`mesc.driver.control_pointer`): with its C wrapper (the address numba passes),
+#: without a Python one, without reference counting; its callees are inlined into it.
+jit_pointer = _cached({"_nrt": False, "no_cpython_wrapper": True})
+
 
 def specialise(
     template, name: str, inline: bool = False, loop: bool = False, lanes: int = 0,
-    piece: str | None = None, **bindings,
+    piece: str | None = None, pointer: bool = False, **bindings,
 ):  # fmt: skip
     """Compile a copy of ``template`` with its free global names bound to ``bindings``.
 
@@ -451,6 +502,8 @@ def specialise(
         Compile as a :data:`kernel` (inlined into its callers).
     loop : bool
         Compile as a :data:`jit_loop` (no reference counting).
+    pointer : bool
+        Compile as a :data:`jit_pointer` (called through its address).
     lanes : int
         0: for blocks of any number of lanes.  Else only for blocks of exactly ``lanes``
         (the caller's promise: :func:`n_lanes` returns it in the copy's kernels and in
@@ -477,7 +530,7 @@ def specialise(
     func.__qualname__ = name
     func.__module__ = template.__module__
     func.__doc__ = template.__doc__
-    deco = kernel if inline else jit_loop if loop else jit
+    deco = kernel if inline else jit_loop if loop else jit_pointer if pointer else jit
     out = deco(func)
     if piece is not None and isinstance(out, CPUDispatcher):
         out._mesc_piece = piece  # type: ignore[attr-defined]

@@ -16,11 +16,15 @@ and :func:`_observe`, in the order of the paper's Fig. 4::
 imperfections (:mod:`mesc.imperfections`); each returns at once where no game of the block
 has one.
 
-``CONTROLLER`` is the registered kind's stage (:mod:`mesc.controllers`) and ``MOTION`` the
-dispatch over the registered motion strategies (:func:`mesc.evaders.motion_dispatch`); both
-are bound when the templates are compiled (:func:`mesc._jit.specialise`), so the driver
-calls them directly and the block's loops vectorise.  The templates below are plain Python
-over those names; :func:`compiled` returns the compiled set of a kind.
+``MOTION`` is the dispatch over the registered motion strategies
+(:func:`mesc.evaders.motion_dispatch`), bound when the templates are compiled
+(:func:`mesc._jit.specialise`), with every stage inlined into the loop.  The controller
+is the one stage a kind brings: the loop is compiled once for every kind and calls the
+kind's controller (:func:`_control`, with ``CONTROLLER``, the registered kind's stage of
+:mod:`mesc.controllers`, bound and inlined) through its address, ``ctrl``
+(:func:`control_address`), once a sample.  A new kind, or an edited plug-in, compiles its
+controller alone, in seconds.  The templates below are plain Python over those names;
+:func:`compiled` returns the compiled set.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ import numba
 import numpy as np
 
 from . import stages as stg
-from ._jit import jit, kernel, n_lanes, specialise
+from ._jit import address_of, function_at, jit, kernel, n_lanes, specialise, value_at
 from .controllers import get_controller
 from .errors import ParameterError
 from .esc import esc_gradient
@@ -89,7 +93,7 @@ def _observe(S, W, G, n_p, n_e, k):
 
 
 def _drive(S0, W0, G, rec, n_e, k1, n_steps, full, euler, measured, hold, given, gu, idx,
-           block, b0, b1, nz, tol, out):  # fmt: skip
+           block, b0, b1, nz, tol, out, ctrl):  # fmt: skip
     """The driver loop of Fig. 4: advance blocks of games sample by sample.
 
     Two uses, one compiled function per controller kind (the loop compiled once):
@@ -106,6 +110,9 @@ def _drive(S0, W0, G, rec, n_e, k1, n_steps, full, euler, measured, hold, given,
       at every sample except for the robots ``r`` with ``given[r]`` (R,), which hold
       ``gu[r]`` (R, 2, nl) (learning agents among the baseline ones; the evaders' given
       commands are in place before the controller reads them).
+
+    ``ctrl`` is the address of the kind's controller (:func:`control_address`), called
+    once a sample (:func:`_through`): the loop is compiled once for every kind.
 
     At the last sample of a recorded game the commands and torques are computed and
     recorded, without a step.  Returns the number of live lanes (of the last block).
@@ -127,6 +134,7 @@ def _drive(S0, W0, G, rec, n_e, k1, n_steps, full, euler, measured, hold, given,
         dt = W.P[ROW.dt, 0]
         k = S.k[0]
         live = 1
+        sp, wp = address_of(S), address_of(W)  # what the controller is handed (_through)
         # the evaders' commands (limited) are held in S.ux, S.uy until their schedules
         # change (evader_commands says when); nothing else writes those rows within this
         # call, and they are computed afresh at its first sample
@@ -143,7 +151,7 @@ def _drive(S0, W0, G, rec, n_e, k1, n_steps, full, euler, measured, hold, given,
                         _give(S, given, gu, n_p, n_r)
                     limit_commands(S, W, n_p, n_r)
                 fm = measure(S, W, n_p, n_e, k, full, measured)
-                CONTROL(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821 - bound by specialise
+                _through(ctrl, sp, wp, n_p, n_e, k, t, full, fm)
                 unmeasure(S, W)
                 if hold == 2:
                     _give(S, given, gu, 0, n_p)
@@ -207,10 +215,36 @@ def _control(S, W, n_p, n_e, k, t, full, fm):
         CONTROLLER(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
 
 
-def _commands(S, W, G, n_p, n_e, full, measured, raw):
-    """The commands the evaders' motions and the controller give at the block's sample:
-    evaders' raw commands into ``raw`` (E, 2, nl), then limited into ``S.ux``; the
-    pursuers' commands (before the limit) into ``S.ux``, ``S.uy``."""
+#: The signature of a kind's controller called through its address (:func:`_control_at`):
+#: the block's addresses (:func:`mesc._jit.address_of`), ``n_p``, ``n_e``, ``k``, ``t``,
+#: ``full``, the feed-forward mode.
+_AT = numba.types.none(
+    numba.types.voidptr, numba.types.voidptr, numba.types.int64, numba.types.int64,
+    numba.types.int64, numba.types.float64, numba.types.boolean, numba.types.int64,
+)  # fmt: skip
+_AT_TYPE = numba.types.FunctionType(_AT)
+
+
+@kernel
+def _through(ctrl, sp, wp, n_p, n_e, k, t, full, fm):
+    """The kind's controller (:func:`_control_at`) called through its address ``ctrl``,
+    with the block's addresses ``sp``, ``wp``."""
+    function_at(ctrl, _AT_TYPE)(sp, wp, n_p, n_e, k, t, full, fm)
+
+
+def _control_at(sp, wp, n_p, n_e, k, t, full, fm):
+    """The kind's :func:`_control` (``KIND_CONTROL``) on the block at the addresses ``sp``,
+    ``wp`` (of the named-tuple types ``STATE``, ``WORK``): compiled on its own, with its
+    stage inlined, and called through its address by the loops (:func:`control_address`)."""
+    S = value_at(sp, STATE)  # noqa: F821 - bound by specialise
+    W = value_at(wp, WORK)  # noqa: F821
+    KIND_CONTROL(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+
+
+def _commands(S, W, G, n_p, n_e, full, measured, raw, ctrl):
+    """The commands the evaders' motions and the controller (at the address ``ctrl``) give
+    at the block's sample: evaders' raw commands into ``raw`` (E, 2, nl), then limited into
+    ``S.ux``; the pursuers' commands (before the limit) into ``S.ux``, ``S.uy``."""
     k = S.k[0]
     t = k * W.P[ROW.dt, 0]
     n_r = S.x.shape[0]
@@ -221,7 +255,7 @@ def _commands(S, W, G, n_p, n_e, full, measured, raw):
             raw[e, 1, ln] = S.uy[n_p + e, ln]
     limit_commands(S, W, n_p, n_r)
     fm = measure(S, W, n_p, n_e, k, full, measured)
-    CONTROL(S, W, n_p, n_e, k, t, full, fm)  # noqa: F821
+    _through(ctrl, address_of(S), address_of(W), n_p, n_e, k, t, full, fm)
     unmeasure(S, W)
 
 
@@ -248,8 +282,10 @@ def observe_stage(motion=None):
     return _observes[motion]
 
 
-#: The compiled functions of a controller kind (:func:`compiled`): the shared observation
-#: stage, the driver loop (:func:`_drive`) and the baseline commands (:func:`_commands`).
+#: The compiled functions a game runs with (:func:`compiled`): the observation stage, the
+#: driver loop of batches (:func:`_drive`) and the baseline commands (:func:`_commands`),
+#: each compiled once for every controller kind (the loop and the commands take the kind's
+#: :func:`control_address`).
 Driver = namedtuple("Driver", ["observe", "drive", "commands"])
 
 #: The online outputs of a batch, game-major (:func:`run`; :func:`mesc.stages.store_block`).
@@ -261,87 +297,73 @@ Outputs = namedtuple(
 
 
 def compiled(kind: str) -> Driver:
-    """The compiled driver functions of a controller kind (:data:`Driver`), each the
-    template with the kind's stage and the motion dispatch bound (``observe`` is the
-    kinds' shared :func:`observe_stage`).
+    """The compiled driver functions (:data:`Driver`) a game of ``kind`` runs with: the
+    same for every kind (``kind`` is checked), compiled on first use and cached on disk
+    under the key of the code each reaches (:func:`mesc._jit.code_key`); what is the
+    kind's own is its :func:`control_stage`."""
+    get_controller(kind)
+    motion = motion_dispatch()
+    if motion not in _compiled:
+        commands = specialise(_commands, "commands", MOTION=motion, piece="the baseline commands")
+        _compiled[motion] = Driver(observe_stage(motion), shared_loop(), commands)
+    return _compiled[motion]
 
-    Made once per (stage, registry) and compiled on first use; each is cached on disk
-    under the key of the code it reaches (:func:`mesc._jit.code_key`: an edited plug-in's
-    stage recompiles its own kind only)."""
-    spec, motion, key = _parts(kind)
-    if key not in _compiled:
-        name = _tag(spec)
-        drive = drive_loop(
-            kind, "drive", piece=f"the driver of {spec.name!r}'s stage {name} (blocks of games)"
+
+_shared: dict = {}
+
+
+def shared_loop(lanes: int = 0, stepping: bool = False):
+    """The driver loop (:func:`_drive`), compiled once for every controller kind (the
+    kind's controller is its argument ``ctrl``, :func:`control_address`).
+
+    ``lanes`` 0: blocks of any size; 1: a block of one game (compiled with the lane count
+    known, see :func:`mesc._jit.specialise`: the same arithmetic in the same order, the
+    same bits, tested).  ``stepping``: the environments' loop (:class:`Stepper`), compiled
+    without reference counting: with it, every call from Python wrapped each of the
+    block's 120 arrays in a memory record, 11 us more per environment step.  A Stepper
+    never asks it to make blocks (``b1 == b0``), the one thing that needs the counting."""
+    motion = motion_dispatch()
+    if (motion, lanes, stepping) not in _shared:
+        name = ("step" if stepping else "drive") + ("1" if lanes else "")
+        what = "the environments' driver loop" if stepping else "the driver loop"
+        one = " (one game a block)" if lanes else " (blocks of games)"
+        _shared[motion, lanes, stepping] = drive_loop(
+            name, lanes=lanes, loop=stepping, piece=f"{what}{one}"
         )
-        commands = specialise(
-            _commands, f"commands_{name}", MOTION=motion, CONTROL=_control_of(spec.stage, name),
-            piece=f"the baseline commands of {spec.name!r}'s stage {name}",
-        )  # fmt: skip
-        _compiled[key] = Driver(observe_stage(motion), drive, commands)
-    return _compiled[key]
-
-
-_compiled_single: dict = {}
+    return _shared[motion, lanes, stepping]
 
 
 def compiled_single(kind: str):
-    """The driver loop of a controller kind for blocks of one game, as in :func:`compiled`,
-    compiled with the lane count known (``specialise`` with ``lanes=1``: the same kernels,
-    each loop over lanes straight code), for single games, batches run a game per block
-    and a :class:`Stepper` of one game.  The same arithmetic in the same order: the same
-    bits as a lane of any block (tested).  Compiled on first use, cached on disk."""
-    spec, _, key = _parts(kind)
-    if key not in _compiled_single:
-        _compiled_single[key] = drive_loop(
-            kind, "drive1", lanes=1,
-            piece=f"the driver of {spec.name!r}'s stage {_tag(spec)} (one game a block)",
-        )  # fmt: skip
-    return _compiled_single[key]
-
-
-_stepping: dict = {}
+    """The driver loop of blocks of one game (:func:`shared_loop` with ``lanes`` 1; the
+    same for every kind, ``kind`` is checked)."""
+    get_controller(kind)
+    return shared_loop(1)
 
 
 def step_loop(kind: str, lanes: int = 0):
-    """The driver loop of a controller kind as the environments' :class:`Stepper` calls it:
-    :func:`_drive` compiled once more without reference counting (``lanes`` 1: for a
-    Stepper of one game).  Compiled with reference counting (a batch's blocks are made in
-    the loop), every call from Python wrapped each of the block's 120 arrays in a memory
-    record: 11 us more per environment step (0.7x the env-steps/s at B = 1).  A Stepper
-    never asks it to make blocks (``b1 == b0``), the one thing that needs the counting."""
-    spec, _, key = _parts(kind)
-    if (key, lanes) not in _stepping:
-        one = " (one game)" if lanes else ""
-        _stepping[key, lanes] = drive_loop(
-            kind, "step1" if lanes else "step", lanes=lanes, loop=True,
-            piece=f"the environments' loop of {spec.name!r}'s stage {_tag(spec)}{one}",
-        )  # fmt: skip
-    return _stepping[key, lanes]
+    """The environments' driver loop (:func:`shared_loop` with ``stepping``; ``lanes`` 1:
+    for a Stepper of one game; the same for every kind, ``kind`` is checked)."""
+    get_controller(kind)
+    return shared_loop(lanes, stepping=True)
 
 
 def drive_loop(
-    kind: str, name: str, *, lanes: int = 0, observe_parts: dict | None = None,
-    piece: str | None = None, loop: bool = False, **bindings,
+    name: str, *, lanes: int = 0, observe_parts: dict | None = None, piece: str | None = None,
+    loop: bool = False, **bindings,
 ):  # fmt: skip
-    """The driver loop (:func:`_drive`) of a controller kind, compiled as ``{name}_{kind}``.
+    """The driver loop (:func:`_drive`), compiled as ``name``.
 
-    The kind's stage, the motion dispatch and the observe stage (inlined: a call per
-    sample would pass every array of the block) are bound; ``lanes`` as in
-    :func:`mesc._jit.specialise`.  ``observe_parts`` rebind names of the observe stage
-    (``allocate``, ``update_metrics``) and ``bindings`` those of the loop (``OBSERVE``;
-    ``CONTROLLER``, bound in the inlined ``_control``): ``benchmarks/stage_cost.py`` leaves
-    a stage out that way."""
-    spec, motion, _ = _parts(kind)
+    The motion dispatch and the observe stage (inlined: a call per sample would pass every
+    array of the block) are bound; ``lanes`` as in :func:`mesc._jit.specialise`, ``loop``
+    without reference counting.  ``observe_parts`` rebind names of the observe stage
+    (``allocate``, ``update_metrics``) and ``bindings`` those of the loop (``OBSERVE``):
+    ``benchmarks/stage_cost.py`` leaves a stage out that way."""
+    motion = motion_dispatch()
     parts = dict(observe_parts or {})
     inline_name = f"observe_in_{name}" if parts else "observe_in"
     observe = specialise(_observe, inline_name, inline=True, MOTION=motion, **parts)
     bind = {"MOTION": motion, "OBSERVE": observe, **bindings}
-    stage = bind.pop("CONTROLLER", spec.stage)
-    tag = _tag(spec)
-    control_tag = tag if stage is spec.stage else f"{name}_{tag}"
-    bind["CONTROL"] = _control_of(stage, control_tag)
-    return specialise(_drive, f"{name}_{tag}", lanes=lanes, piece=piece, loop=loop, **bind)
+    return specialise(_drive, name, lanes=lanes, piece=piece, loop=loop, **bind)
 
 
 def _control_of(stage, tag: str):
@@ -349,18 +371,56 @@ def _control_of(stage, tag: str):
     return specialise(_control, f"control_in_{tag}", inline=True, CONTROLLER=stage)
 
 
-def _tag(spec) -> str:
-    """The name a kind's compiled pieces carry: its stage's (kinds that share a stage, such
-    as ``standard`` and ``modified``, share their drivers, in the cache too)."""
-    return getattr(spec.stage, "__name__", spec.name)
+_controls: dict = {}
+_addresses: dict = {}
 
 
-def _parts(kind: str):
-    """``(spec, motion, key)`` of a kind: its registration, the motion dispatch and the key
-    of its compiled drivers."""
+def control_stage(kind: str, lanes: int = 0, state=None, work=None, stage=None):
+    """The kind's controller (:func:`_control_at`, its stage, or ``stage``, bound) for
+    blocks of ``lanes`` lanes (0: any) of the numba types ``state``, ``work`` (default: a
+    PEG game's block), compiled on its own (its own cache entry, keyed by the code of the
+    kind's law): what a new kind, or an edited plug-in, compiles, in a few seconds."""
     spec = get_controller(kind)
-    motion = motion_dispatch()
-    return spec, motion, (spec.stage, motion)
+    stage = spec.stage if stage is None else stage
+    if state is None or work is None:
+        state, work = _default_block_types()
+    key = (stage, lanes, state, work)
+    if key not in _controls:
+        tag = getattr(stage, "__name__", spec.name)
+        one = " (one game a block)" if lanes else ""
+        _controls[key] = specialise(
+            _control_at, f"control_{tag}{'_lanes1' if lanes else ''}", lanes=lanes,
+            pointer=True, KIND_CONTROL=_control_of(stage, tag), STATE=state, WORK=work,
+            piece=f"the controller of {spec.name!r}'s stage {tag}{one}",
+        )  # fmt: skip
+    return _controls[key]
+
+
+def _default_block_types():
+    """The numba types of a block (of a PEG game): the same for every game."""
+    from .engine import Batch
+    from .scenario_file import shipped
+
+    batch = Batch.from_scenarios([shipped("PEG_random").realize(0)])
+    S, W = make_block(games_of(batch), np.zeros(1, dtype=np.int64), 1, 0, 1.0, 1.0)
+    return numba.typeof(S), numba.typeof(W)
+
+
+def control_address(kind: str, lanes: int, S, W, stage=None) -> np.int64:
+    """The address of the kind's :func:`control_stage` compiled for blocks like ``S``, ``W``
+    (of ``lanes`` lanes, 0: any): the ``ctrl`` argument of the driver's loops and
+    commands, which call it once a sample (for a block of games: once a block-step).
+
+    An integer, not numba's first-class function argument: that one costs 5 us a call
+    from Python to unbox (a sixth of an environment step of one game).  The compiled
+    function stays alive in this module's table."""
+    disp = control_stage(kind, lanes, numba.typeof(S), numba.typeof(W), stage)
+    if disp not in _addresses:
+        disp.compile(_AT.args)
+        cres = disp.overloads[_AT.args]
+        name = cres.fndesc.llvm_cfunc_wrapper_name
+        _addresses[disp] = np.int64(cres.library.get_pointer_to_function(name))
+    return _addresses[disp]
 
 
 def games_of(batch) -> Games:
@@ -407,7 +467,7 @@ def _outputs(bsz: int, n_r: int, n_e: int, target) -> dict:
     }
 
 
-def _on_threads(drive, S0, W0, args: tuple, nz: int, tol: tuple, outs) -> None:
+def _on_threads(drive, S0, W0, args: tuple, nz: int, tol: tuple, outs, ctrl) -> None:
     """A batch through ``drive`` (a :func:`_drive`): its blocks (``args`` ends with the
     games ``idx`` and the block size), split in contiguous runs of blocks over
     ``numba.get_num_threads()`` threads (a few runs per thread, for the balance).  The
@@ -417,12 +477,12 @@ def _on_threads(drive, S0, W0, args: tuple, nz: int, tol: tuple, outs) -> None:
     n_blocks = -(-len(idx) // lanes)
     threads = min(numba.get_num_threads(), n_blocks)
     if threads <= 1:
-        drive(S0, W0, *args, 0, n_blocks, nz, tol, outs)
+        drive(S0, W0, *args, 0, n_blocks, nz, tol, outs, ctrl)
         return
     cuts = np.linspace(0, n_blocks, min(n_blocks, 4 * threads) + 1).astype(np.int64)
     with ThreadPoolExecutor(threads) as pool:
         jobs = [
-            pool.submit(drive, S0, W0, *args, int(a), int(b), nz, tol, outs)
+            pool.submit(drive, S0, W0, *args, int(a), int(b), nz, tol, outs, ctrl)
             for a, b in zip(cuts[:-1], cuts[1:], strict=True)
             if b > a
         ]
@@ -462,15 +522,19 @@ def run(batch, *, record_every: int, tol: tuple[float, float], block: int | None
         idx = np.asarray(members, dtype=np.int64)
         lanes = block or block_size(len(idx))
         # a block of one game: the loop compiled for exactly one lane
-        drive = compiled_single(kind) if lanes == 1 else compiled(kind).drive
+        one = 1 if lanes == 1 else 0
+        drive = shared_loop(one)
         # the loop's own block argument, unused by a batch (it makes its blocks): one of
         # the batch's, so that the types are the environments' (one compiled signature)
         S0, W0 = make_block(G, idx[:1], n_e, spec.state_size, 1.0, 1.0)
+        ctrl = control_address(kind, one, S0, W0)
         args = (
             G, rec, n_e, np.int64(0), n_steps, full, euler, measured, np.int64(0), _NO_GIVEN,
             _NO_GU, idx, lanes,
         )  # fmt: skip
-        _on_threads(drive, S0, W0, args, spec.state_size, (float(tol[0]), float(tol[1])), outs)
+        _on_threads(
+            drive, S0, W0, args, spec.state_size, (float(tol[0]), float(tol[1])), outs, ctrl
+        )
     out = outs._asdict()
     out["final_state"] = out.pop("final")
     out["minima"] = np.sqrt(out["minima"])
@@ -534,8 +598,9 @@ class Stepper:
         self._no_gu = _NO_GU
         self.tol = (float(tol[0]), float(tol[1]))
         self._observe, _, self._commands = compiled(kind)
-        # one game: its loop compiled for one lane (the same bits)
-        self._drive = step_loop(kind, lanes=1 if batch.size == 1 else 0)
+        # one game: its loop compiled for one lane
+        self._lanes = 1 if batch.size == 1 else 0
+        self._drive = step_loop(kind, lanes=self._lanes)
         # the loop's batch arguments, unused when stepping (types as a batch's: one
         # compiled signature for both)
         self._outs = Outputs(**_outputs(0, batch.n_robots, self.n_e, batch.target[:0]))
@@ -554,6 +619,7 @@ class Stepper:
         self._z_after: tuple | None = None
         self._observe(self.S, self.W, self.G, self.n_p, self.n_e, np.int64(0))
         self.raw = np.zeros((self.n_e, 2, self.batch.size))
+        self._ctrl = control_address(self.kind, self._lanes, self.S, self.W)
 
     @property
     def k(self) -> int:
@@ -574,7 +640,9 @@ class Stepper:
         # in a game; where the commands are given (the query's are the baseline's), the
         # memory after the query is the sample's (kept for advance)
         z = S.z.copy()
-        self._commands(S, self.W, self.G, self.n_p, self.n_e, self.full, self.measured, self.raw)
+        self._commands(
+            S, self.W, self.G, self.n_p, self.n_e, self.full, self.measured, self.raw, self._ctrl
+        )
         self._z_after = (self.k, S.z.copy())
         S.z[:] = z
         out = np.empty((self.batch.n_robots, 2, self.batch.size))
@@ -617,7 +685,7 @@ class Stepper:
             self._drive(
                 S, self.W, self.G, self._rec, self.n_e, k1, self.n_steps, self.full,
                 self.euler, self.measured, hold, flags, gu, _NO_IDX, 1, 0, 0, 0, self.tol,
-                self._outs,
+                self._outs, self._ctrl,
             )  # fmt: skip
         )
 
@@ -695,7 +763,7 @@ def controller_command(
     observe, _, commands = compiled(esc.kind)
     observe(S, W, G, n_pursuers, n_e, np.int64(0))
     commands(S, W, G, n_pursuers, n_e, True, esc.target_velocity == "measured",
-             np.zeros((n_e, 2, 1)))  # fmt: skip
+             np.zeros((n_e, 2, 1)), control_address(esc.kind, 1, S, W))  # fmt: skip
     return np.stack([S.ux[:n_pursuers, 0], S.uy[:n_pursuers, 0]], axis=1)
 
 
