@@ -34,7 +34,19 @@ import mesc.envs as me
 
 
 class SB3VecEnv(VecEnv):
-    """SB3 ``VecEnv`` over :class:`mesc.envs.PursuitVectorEnv` (same-step autoreset)."""
+    """SB3 ``VecEnv`` over :class:`mesc.envs.PursuitVectorEnv` (same-step autoreset).
+
+    Parameters
+    ----------
+    num_envs : int
+        Games played together.
+    seed : int
+        Seed of the first reset: game ``i`` plays the game of seed ``seed + i``; each later
+        reset plays the next ``num_envs`` seeds.  :meth:`seed` (``PPO(seed=...)`` calls it)
+        sets it anew.
+    **kwargs
+        Of :class:`mesc.envs.PursuitVectorEnv`.
+    """
 
     def __init__(self, num_envs: int, seed: int = 0, **kwargs) -> None:
         self.env = me.PursuitVectorEnv(num_envs, **kwargs)
@@ -45,9 +57,30 @@ class SB3VecEnv(VecEnv):
         self._len = np.zeros(num_envs, dtype=np.int64)
         super().__init__(num_envs, self.env.single_observation_space, self.env.single_action_space)
 
+    def seed(self, seed: int | None = None) -> list[int]:
+        """Seed the games of the next reset: game ``i`` plays the game of ``seed + i``.
+
+        Parameters
+        ----------
+        seed : int, optional
+            None draws one (from the operating system's entropy).
+
+        Returns
+        -------
+        list of int
+            The games' seeds.
+        """
+        if seed is None:
+            seed = int(np.random.default_rng().integers(0, 2**31 - 1 - self.num_envs))
+        self._seed = int(seed)
+        seeds = [self._seed + i for i in range(self.num_envs)]
+        self._seeds = list(seeds)
+        return seeds
+
     def reset(self):
         obs, _ = self.env.reset(seed=self._seed)
         self._seed += self.num_envs
+        self._reset_seeds()  # SB3's record of the next reset's seeds: spent
         return obs
 
     def step_async(self, actions) -> None:

@@ -45,7 +45,10 @@ def test_trajectory_opens_with_xarray_in_two_lines(c1_run, monkeypatch):
 
     df = xr.open_dataset("c1/trajectory.nc")[["x", "y", "vx", "vy"]].to_dataframe()
     assert len(df) == 40001 * 4
-    assert df.loc[(0.0, "pursuer 1"), "x"] == 18.0
+    # CF's layout (mesc.trajectory): time from the start of the game as dates from
+    # 1970-01-01, the robot's index, its name beside
+    first = df.loc[(np.datetime64("1970-01-01T00:00:00"), 1)]
+    assert first["x"] == 18.0 and first["robot_name"] == "pursuer 1"
     ds = mesc.load_trajectory(c1_run / "trajectory.nc")
     assert ds["x"].attrs["units"] == "m" and ds["tau_r"].attrs["units"] == "N m"
     assert list(ds["robot"].values) == ["pursuer 0", "pursuer 1", "pursuer 2", "evader 0"]

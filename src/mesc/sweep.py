@@ -310,8 +310,32 @@ def _game_of_row(spec: SweepSpec, row: int) -> tuple[Scenario, dict[str, Any]]:
         ) from None
 
 
+def _missing(values: Any, present: np.ndarray) -> np.ma.MaskedArray:
+    """A table column whose entries where ``present`` is False are missing: written as
+    Parquet nulls (NaN stays for a value computed as NaN)."""
+    return np.ma.MaskedArray(np.asarray(values), mask=~np.asarray(present, dtype=bool))
+
+
 def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
-    """Simulate a block of rows; return the table columns (one entry per game)."""
+    """Simulate a block of rows; return the table columns (one entry per game).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    rows : range
+        Its table rows to run.
+
+    Returns
+    -------
+    dict of str to ndarray
+        The columns.  What did not happen or has no value is a masked entry
+        (:class:`numpy.ma.MaskedArray`, a Parquet null): a time to encircle of a game not
+        encircled, the robot and time of a divergence of a game that did not diverge, a
+        minimum distance of a pair that does not exist (no obstacle), the pursuer-pursuer
+        formation error where no two pursuers chase the same evader, and every metric of
+        a diverged game.
+    """
     from .engine import simulate
 
     games, values = zip(*(_game_of_row(spec, r) for r in rows), strict=True)
@@ -343,48 +367,58 @@ def _row_block(spec: SweepSpec, rows: range) -> dict[str, np.ndarray]:
         cols[f"obstacle{k}_y"] = res.batch.obs_pos[:, k, 1].copy()
     ok = res.status == 0
     for name, col in (("pursuer_pursuer", 0), ("pursuer_evader", 1), ("pursuer_obstacle", 2)):
-        cols[f"min_{name}_m"] = np.where(
-            np.isfinite(res.minima[:, col]), res.minima[:, col], np.nan
-        )
-        cols[f"min_{name}_t_s"] = res.minima_t[:, col].copy()
+        pair = ok & np.isfinite(res.minima[:, col])  # no such pair (no obstacle): no minimum
+        cols[f"min_{name}_m"] = _missing(np.where(pair, res.minima[:, col], np.nan), pair)
+        cols[f"min_{name}_t_s"] = _missing(np.where(pair, res.minima_t[:, col], np.nan), pair)
         cols[f"collision_{name}"] = np.isfinite(res.contact_t[:, col])
     pairs = list(itertools.combinations(range(n_p), 2))
-    for i, j in pairs:
-        cols[f"final_pp_{i}{j}_m"] = np.linalg.norm(pos[:, i] - pos[:, j], axis=1)
+    # a diverged game has no valid metrics: missing, instead of garbage
+    final_pp = {(i, j): np.linalg.norm(pos[:, i] - pos[:, j], axis=1) for i, j in pairs}
+    for (i, j), d in final_pp.items():
+        cols[f"final_pp_{i}{j}_m"] = _missing(np.where(ok, d, np.nan), ok)
     tgt = np.asarray(res.group_final)  # the allocation at the end (mesc.allocation)
+    final_pe = []
     for i in range(n_p):
         ev = pos[np.arange(len(rows)), n_p + tgt[:, i]]
-        cols[f"final_pe_{i}_m"] = np.linalg.norm(pos[:, i] - ev, axis=1)
+        final_pe.append(np.linalg.norm(pos[:, i] - ev, axis=1))
+        cols[f"final_pe_{i}_m"] = _missing(np.where(ok, final_pe[-1], np.nan), ok)
     dij = res.batch.params[:, ROW.delta_ij]
     dit = res.batch.params[:, ROW.delta_it]
     if pairs:  # pairs of the same group only (with one evader: every pair)
-        pp = np.stack([cols[f"final_pp_{i}{j}_m"] for i, j in pairs], axis=1)
+        pp = np.stack([final_pp[p] for p in pairs], axis=1)
         same = np.stack([tgt[:, i] == tgt[:, j] for i, j in pairs], axis=1)
-        with np.errstate(invalid="ignore"):
-            cols["formation_error_pursuer_pursuer_m"] = np.sqrt(
+        grouped = ok & same.any(axis=1)  # else no two pursuers chase the same evader
+        with np.errstate(invalid="ignore", divide="ignore"):
+            err = np.sqrt(
                 np.sum(np.where(same, (pp - dij[:, None]) ** 2, 0.0), axis=1) / same.sum(axis=1)
             )
-    pe = np.stack([cols[f"final_pe_{i}_m"] for i in range(n_p)], axis=1)
-    cols["formation_error_pursuer_evader_m"] = np.sqrt(np.mean((pe - dit[:, None]) ** 2, axis=1))
+        cols["formation_error_pursuer_pursuer_m"] = _missing(
+            np.where(grouped, err, np.nan), grouped
+        )
+    pe = np.stack(final_pe, axis=1)
+    err = np.sqrt(np.mean((pe - dit[:, None]) ** 2, axis=1))
+    cols["formation_error_pursuer_evader_m"] = _missing(np.where(ok, err, np.nan), ok)
     cols["collision_free"] = ok & ~np.any(np.isfinite(res.contact_t), axis=1)
     cols["encircled"] = ok & np.isfinite(res.encircle_t)
-    cols["time_to_encircle_s"] = np.where(ok, res.encircle_t, np.nan)
+    # null for a game not encircled (SQL's avg() and Polars' mean() then skip it)
+    cols["time_to_encircle_s"] = _missing(
+        np.where(cols["encircled"], res.encircle_t, np.nan), cols["encircled"]
+    )
     encircle_te = np.asarray(res.encircle_t_evader)
     n_e = encircle_te.shape[1]
     if n_e > 1:  # per evader, by the group chasing it
         for e in range(n_e):
             te = encircle_te[:, e]
             cols[f"encircled_e{e}"] = ok & np.isfinite(te)
-            cols[f"time_to_encircle_e{e}_s"] = np.where(ok, te, np.nan)
+            cols[f"time_to_encircle_e{e}_s"] = _missing(
+                np.where(cols[f"encircled_e{e}"], te, np.nan), cols[f"encircled_e{e}"]
+            )
     cols["success"] = cols["collision_free"] & cols["encircled"]
     cols["diverged"] = ~ok
-    cols["diverged_robot"] = res.fail_robot.copy()
-    cols["diverged_t_s"] = res.fail_time.copy()
+    # null for a game that did not diverge
+    cols["diverged_robot"] = _missing(res.fail_robot, ~ok)
+    cols["diverged_t_s"] = _missing(res.fail_time, ~ok)
     cols["diverged_command"] = res.status == 2  # a non-finite command, not the state
-    # a diverged game has no valid metrics: blank them instead of writing garbage
-    for key in list(cols):
-        if key.startswith(("min_", "final_", "formation_")):
-            cols[key] = np.where(ok, cols[key], np.nan)
     return cols
 
 
@@ -855,7 +889,25 @@ def _run_pool(
 
 
 def load_results(out: str | Path):
-    """The whole table of a sweep folder as a :class:`pandas.DataFrame`, ordered by row."""
+    """The whole table of a sweep folder as a :class:`pandas.DataFrame`, ordered by row.
+
+    Parameters
+    ----------
+    out : str or Path
+        The sweep folder.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A row per game.  A missing value (a Parquet null: what did not happen, see
+        ``docs/montecarlo.md``) is NaN, as in chunks written before nulls were (which also
+        gave ``diverged_robot = -1`` to a game that did not diverge: NaN here too).
+
+    Raises
+    ------
+    MescError
+        No chunk, or a damaged one.
+    """
     import pandas as pd
 
     out = Path(out)
@@ -872,6 +924,8 @@ def load_results(out: str | Path):
                 "`mesc sweep ... --resume` runs a damaged chunk again"
             ) from None
     df = pd.concat(tables, ignore_index=True)
+    if "diverged_robot" in df and "diverged" in df:  # old chunks: -1, not null
+        df["diverged_robot"] = df["diverged_robot"].where(df["diverged"].astype(bool))
     return df.sort_values("row").reset_index(drop=True)
 
 

@@ -1,12 +1,42 @@
-"""Trajectories as self-describing xarray datasets, saved as NetCDF.
+"""Trajectories as self-describing xarray datasets, saved as CF-conformant NetCDF.
 
 Why NetCDF through xarray: a trajectory is labelled N-D data (time x robot, time x
 obstacle) with units and metadata; NetCDF keeps dimensions, coordinates, units and the
 scenario itself in one file that xarray, netCDF tools, MATLAB, Julia or R open directly.
 It is written as NetCDF-4 (HDF5, through ``h5netcdf``) with zlib compression, and follows
-the CF-1.10 conventions (``Conventions``, ``history``, ``units``, ``long_name``); the
-attributes record which mesc, Python, numpy and numba wrote it, on which platform, when
-and with which command.
+the CF-1.10 conventions; the attributes record which mesc, Python, numpy and numba wrote
+it, on which platform, when and with which command.
+
+The file (``mesc run``'s ``trajectory.nc``), as CF wants it:
+
+* ``time(time)``: seconds since the start of the game, ``standard_name = "time"``,
+  ``axis = "T"``, units ``"seconds since 1970-01-01 00:00:00"`` (CF asks a time coordinate
+  for a reference date; a game has none, so the date is a fixed convention: 0 s is the
+  start of the game), no missing values;
+* ``robot(robot)``: the robot's index 0, 1, ... (a CF coordinate variable is numeric and
+  monotonic); the names (``"pursuer 0"``, ..., ``"evader 0"``) are the auxiliary
+  coordinate ``robot_name(robot)`` (``standard_name = "platform_name"``) and the roles the
+  auxiliary coordinate ``role(robot)``;
+* ``x`` and ``y`` (time, robot): auxiliary coordinates of every robot variable, with
+  ``axis = "X"`` / ``"Y"`` (allowed on auxiliary coordinates since CF-1.6): the position
+  each sample of a robot is at;
+* ``obstacle(obstacle)``: the obstacle's index;
+* every variable has a ``long_name``, and ``units`` where it has a unit (``"1"`` for the
+  indices).
+
+``xr.open_dataset`` gives that layout (with the times decoded as dates from 1970-01-01:
+``ds.time - ds.time[0]`` is the elapsed time; ``decode_times=False`` keeps seconds), and
+``cf_xarray`` finds its axes (``ds.cf["T"]``, ``ds.cf.axes``: T, X, Y) and standard names
+(``ds.cf.standard_names``: ``time``, ``platform_name``).  :func:`load_trajectory` and
+:func:`to_dataset` give the same variables in xarray's way: time in seconds, and the robot
+names as the ``robot`` coordinate (``ds.sel(robot="evader 0")``).  :func:`load_trajectory`
+also reads the files of earlier versions (names in the ``robot`` coordinate, time in
+``"s"``).
+
+The CF checker ``cfchecks`` (cfchecker 4.1) finds no error in the file but one: it knows
+the conventions up to CF-1.8, so it reports that ``Conventions = "CF-1.10"`` "does not
+appear to contain CF Convention data"; checked against CF-1.8 the file has no error
+(``tests/test_conformance.py``).
 
     >>> import xarray as xr                                      # doctest: +SKIP
     >>> ds = xr.open_dataset("out/trajectory.nc")                # doctest: +SKIP
@@ -38,16 +68,54 @@ _ROBOT_VARS = {
     "waypoint_y": ("m", "moving waypoint y_r, eq. (20)"),
 }
 
+#: Units of the time coordinate: CF asks a reference date of a time coordinate; 0 s is the
+#: start of the game (a game has no calendar date: the date is a fixed convention).
+TIME_UNITS = "seconds since 1970-01-01 00:00:00"
+
+_TIME_ATTRS = {
+    "standard_name": "time",
+    "axis": "T",
+    "long_name": "time since the start of the game",
+    "units": TIME_UNITS,
+    "calendar": "standard",
+    "comment": "0 s is the start of the game; the reference date is a convention, not a date",
+}
+#: the positions are the auxiliary coordinates X and Y of every robot variable
+_AXES = {"x": "X", "y": "Y"}
+_NAME_ATTRS = {"standard_name": "platform_name", "long_name": "robot name"}
+_ROLE_ATTRS = {"long_name": "role of the robot: pursuer, evader, or robot (an autopilot test)"}
+_INDEX_ATTRS = {
+    "robot": {"long_name": "robot index (engine order: pursuers, then evaders)", "units": "1"},
+    "obstacle": {"long_name": "obstacle index", "units": "1"},
+}
+
 
 def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
     """Game ``b`` of a :class:`~mesc.engine.Result` as an :class:`xarray.Dataset`.
 
-    Dimensions ``time`` (s), ``robot`` (names ``"pursuer 0"``, ..., ``"evader 0"``; in an
-    autopilot test without pursuers, experiment A, ``"robot"`` or ``"robot 0"``, ...) and
-    ``obstacle``; the coordinate ``role`` says ``"pursuer"``, ``"evader"`` or ``"robot"``.
-    Every variable carries ``units`` and ``long_name``; ``target`` (the evader each
-    pursuer chases) is only written where there are pursuers.  The scenario (as TOML
-    text), its ``kind`` and the metrics (as JSON) are stored in the attributes.
+    Parameters
+    ----------
+    result : Result
+        A run with a recorded trajectory.
+    b : int
+        The game.
+    scenario : Scenario, optional
+        Stored as TOML text in the attributes (``scenario_toml``).
+    metrics : dict, optional
+        Stored as JSON in the attributes (``metrics_json``).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions ``time`` (s since the start of the game), ``robot`` and ``obstacle``.
+        The coordinate ``robot`` holds the names (``"pursuer 0"``, ..., ``"evader 0"``; in
+        an autopilot test without pursuers, experiment A, ``"robot"`` or ``"robot 0"``,
+        ...), ``role`` says ``"pursuer"``, ``"evader"`` or ``"robot"``, and the positions
+        ``x``, ``y`` are coordinates (CF axes X and Y).  Every variable carries
+        ``long_name`` and, where it has a unit, ``units``; ``target`` (the evader each
+        pursuer chases) is only written where there are pursuers.  The scenario's ``kind``
+        is an attribute.  :func:`save_dataset` writes it in CF's layout (see the module
+        docstring).
     """
     import xarray as xr
 
@@ -73,19 +141,23 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
         "tau_r": result.torque[b, :, :, 0], "tau_l": result.torque[b, :, :, 1],
         "waypoint_x": wp[b, :, :, 0], "waypoint_y": wp[b, :, :, 1],
     }  # fmt: skip
+    variables = {
+        k: (
+            ("time", "robot"),
+            np.asarray(v),
+            {"units": _ROBOT_VARS[k][0], "long_name": _ROBOT_VARS[k][1]},
+        )
+        for k, v in data.items()
+    }
+    for k, axis in _AXES.items():
+        variables[k][2]["axis"] = axis
     ds = xr.Dataset(
-        {
-            k: (
-                ("time", "robot"),
-                np.asarray(v),
-                {"units": _ROBOT_VARS[k][0], "long_name": _ROBOT_VARS[k][1]},
-            )
-            for k, v in data.items()
-        },
+        {k: v for k, v in variables.items() if k not in _AXES},
         coords={
-            "time": ("time", result.t, {"units": "s", "long_name": "simulation time"}),
-            "robot": ("robot", np.array(batch.names)),
-            "role": ("robot", np.array(roles)),
+            "time": ("time", np.asarray(result.t, dtype=np.float64), dict(_TIME_ATTRS)),
+            "robot": ("robot", np.array(batch.names), dict(_NAME_ATTRS)),
+            "role": ("robot", np.array(roles), dict(_ROLE_ATTRS)),
+            **{k: variables[k] for k in _AXES},
         },
     )
     if n_p and result.group is not None and result.group.shape[1] == result.t.size:
@@ -115,7 +187,9 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
             batch.obs_radius[b],
             {"units": "m", "long_name": "obstacle radius"},
         )
-        ds = ds.assign_coords(obstacle=np.arange(k))
+        ds = ds.assign_coords(
+            obstacle=("obstacle", np.arange(k, dtype=np.int64), dict(_INDEX_ATTRS["obstacle"]))
+        )
     ds.attrs.update(
         {
             "title": "mesc trajectory",
@@ -138,22 +212,86 @@ def to_dataset(result, b: int = 0, scenario=None, metrics: dict | None = None):
 
 
 def to_pandas(result, b: int = 0):
-    """Game ``b``'s robot trajectories as a long :class:`pandas.DataFrame` (time, robot)."""
+    """Game ``b``'s robot trajectories as a long :class:`pandas.DataFrame`.
+
+    Parameters
+    ----------
+    result : Result
+        A run with a recorded trajectory.
+    b : int
+        The game.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by (time, robot name); a column per robot variable (``x``, ``y``, ``theta``,
+        ..., ``role``).
+    """
     ds = to_dataset(result, b, result.scenario(b))
     names = [k for k, v in ds.data_vars.items() if v.dims == ("time", "robot")]
-    return ds[names].to_dataframe()
+    df = ds[names].to_dataframe()  # with the coordinates x, y and role
+    return df[[*_AXES, *names, "role"]]
 
 
-def save_dataset(ds, path: str | Path, provenance: dict[str, str] | None = None) -> None:
-    """Write a trajectory dataset as compressed NetCDF-4 (CF-1.10 attributes).
+def _to_cf(ds):
+    """The file's layout of a :func:`to_dataset` dataset: the names as the auxiliary
+    coordinate ``robot_name``, the ``robot`` coordinate the index (see the module docstring)."""
+    if "robot_name" in ds.variables or ds["robot"].dtype.kind not in "OUS":
+        return ds
+    names = ds["robot"]
+    out = ds.drop_vars("robot")
+    return out.assign_coords(
+        robot=("robot", np.arange(names.size, dtype=np.int64), dict(_INDEX_ATTRS["robot"])),
+        robot_name=("robot", names.values.astype(str), dict(names.attrs)),
+    )
 
-    ``provenance`` (see :func:`mesc._output.provenance`; default: this process's) is added
-    to the global attributes, with a CF ``history`` line ``"DATE: COMMAND (mesc VERSION)"``.
+
+def _from_cf(ds):
+    """The layout of :func:`to_dataset` from a file's: the names back in the ``robot``
+    coordinate, ``x`` and ``y`` coordinates (files of earlier versions: as they are, but
+    for that)."""
+    if "robot_name" in ds.variables:
+        names = ds["robot_name"]
+        ds = ds.drop_vars(["robot", "robot_name"]).assign_coords(
+            robot=("robot", names.values.astype(str), dict(names.attrs))
+        )
+    coords = [k for k in _AXES if k in ds.data_vars]
+    return ds.set_coords(coords) if coords else ds
+
+
+def save_dataset(
+    ds,
+    path: str | Path,
+    provenance: dict[str, str] | None = None,
+    *,
+    shown: str | Path | None = None,
+) -> None:
+    """Write a trajectory dataset as compressed NetCDF-4 in CF-1.10's layout.
+
+    The file is made in memory and then written: HDF5 writing to a full disk itself ends
+    in a crash of the process (a segmentation fault after its traceback); this way a full
+    disk is one line naming the file and its size (:func:`mesc._output.write_bytes`).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        From :func:`to_dataset` (or :func:`load_trajectory`).
+    path : str or Path
+        The file.
+    provenance : dict, optional
+        See :func:`mesc._output.provenance` (default: this process's); added to the global
+        attributes, with a CF ``history`` line ``"DATE: COMMAND (mesc VERSION)"``.
+    shown : str or Path, optional
+        The file's name in an error message (default ``path``; a run gives its final name,
+        not the temporary folder's).
     """
+    import io
+
     from ._output import provenance as current
+    from ._output import write_bytes
 
     prov = current() if provenance is None else provenance
-    ds = ds.copy()
+    ds = _to_cf(ds.copy())
     ds.attrs.update(
         {
             "Conventions": "CF-1.10",
@@ -162,21 +300,47 @@ def save_dataset(ds, path: str | Path, provenance: dict[str, str] | None = None)
             **{f"mesc_{k}" if not k.startswith("mesc_") else k: v for k, v in prov.items()},
         }
     )
-    encoding = {
-        name: {"zlib": True, "complevel": 4, "shuffle": True}
-        for name, var in ds.variables.items()
-        if var.dtype.kind in "fiu" and var.ndim > 0
-    }
-    ds.to_netcdf(path, engine="h5netcdf", format="NETCDF4", encoding=encoding)
+    encoding: dict[str, dict] = {}
+    for name, var in ds.variables.items():
+        enc: dict = {}
+        if var.dtype.kind in "fiu" and var.ndim > 0:
+            enc.update(zlib=True, complevel=4, shuffle=True)
+        if name in ds.dims:  # a CF coordinate variable has no missing values
+            enc["_FillValue"] = None
+        if var.dtype.kind in "OUS":  # text as CF's char arrays (string length last)
+            enc.update(dtype="S1", char_dim_name=f"{name}_strlen")
+        if enc:
+            encoding[str(name)] = enc
+    buf = io.BytesIO()
+    ds.to_netcdf(buf, engine="h5netcdf", format="NETCDF4", encoding=encoding)
+    write_bytes(Path(path), buf.getvalue(), shown)
 
 
 def load_trajectory(path: str | Path):
-    """Open a trajectory file written by ``mesc run`` as an :class:`xarray.Dataset`."""
+    """Open a trajectory file written by ``mesc run`` as an :class:`xarray.Dataset`.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``trajectory.nc`` of this or an earlier version of mesc.
+
+    Returns
+    -------
+    xarray.Dataset
+        The layout of :func:`to_dataset`: time in seconds since the start of the game, the
+        robot names in the ``robot`` coordinate.
+
+    Raises
+    ------
+    MescError
+        The file cannot be read.
+    """
     import xarray as xr
 
     from .errors import MescError
 
     try:
-        return xr.load_dataset(path)
+        ds = xr.load_dataset(path, decode_times=False)
     except (OSError, ValueError, TypeError) as exc:
         raise MescError(f"{path}: cannot read the trajectory file ({exc})") from None
+    return _from_cf(ds)

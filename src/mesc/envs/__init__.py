@@ -5,7 +5,9 @@
   registered kind (``role=``, ``opponent=``);
 * ``gymnasium.make_vec("mesc/Pursuit-v0", num_envs=B)``: ``B`` such games stepped together on
   the compiled driver (:class:`PursuitVectorEnv`, a ``gymnasium.vector.VectorEnv``);
-* :func:`parallel_env`: a PettingZoo ``ParallelEnv`` over any game;
+* :func:`parallel_env`: a PettingZoo ``ParallelEnv`` over any game, :func:`env` and
+  :func:`raw_env` the same as an AEC environment (PettingZoo's trio: this module passes
+  ``pettingzoo.test.max_cycles_test``);
 * :class:`BatchedParallelEnv`: ``B`` games with every agent's data batched (VMAS style);
 * :mod:`mesc.envs.policies`: the scenario's laws as baseline policies.
 
@@ -31,14 +33,16 @@ __all__ = [
     "Rewards",
     "default_policies",
     "default_scenario",
+    "env",
     "parallel_env",
+    "raw_env",
 ]
 
 
 def __getattr__(name: str):
     # these import gymnasium / pettingzoo (the extra mesc[rl]): only when asked for, so that
     # the core package (figures use mesc.envs.render) runs without them
-    if name in ("MescParallelEnv", "parallel_env"):
+    if name in ("MescParallelEnv", "parallel_env", "raw_env", "env"):
         from . import parallel
 
         return getattr(parallel, name)

@@ -45,8 +45,8 @@ class PursuitEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         game_seed = seed if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
-        obs, infos = self.vec.reset(seed=[game_seed])
-        return obs[0], {k: v[0].item() for k, v in infos.items()}
+        obs, _ = self.vec.reset(seed=[game_seed])
+        return obs[0], {k: v[0].item() for k, v in self.vec._infos().items()}
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64)

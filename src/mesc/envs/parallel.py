@@ -20,7 +20,7 @@ import os
 from typing import Any
 
 import numpy as np
-from pettingzoo import ParallelEnv
+from pettingzoo import AECEnv, ParallelEnv
 
 from ..errors import ParameterError
 from ..params import ROW
@@ -210,6 +210,60 @@ class MescParallelEnv(ParallelEnv):
 
 
 def parallel_env(scenario=None, **kwargs) -> MescParallelEnv:
-    """A PettingZoo ``ParallelEnv`` over a scenario (file path, shipped name, Scenario or
-    None for the random-start default; see :class:`MescParallelEnv`)."""
+    """A PettingZoo ``ParallelEnv`` over a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or None
+        A file path, a shipped name, a Scenario, or None for the random-start default.
+    **kwargs
+        Of :class:`MescParallelEnv` (``render_mode``, ``agents``, ``frame_skip``,
+        ``max_cycles``, ...).
+
+    Returns
+    -------
+    MescParallelEnv
+    """
     return MescParallelEnv(scenario, **kwargs)
+
+
+def raw_env(scenario=None, **kwargs) -> AECEnv:
+    """The same game as a PettingZoo AEC environment, unwrapped.
+
+    PettingZoo's trio (``env``, ``parallel_env``, ``raw_env``): the agents act in turn, a
+    step of the game after the last one (``parallel_to_aec`` of :func:`parallel_env`).
+
+    Parameters
+    ----------
+    scenario : Scenario, str or None
+        As :func:`parallel_env`.
+    **kwargs
+        As :func:`parallel_env`.
+
+    Returns
+    -------
+    pettingzoo.AECEnv
+    """
+    from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+
+    return parallel_to_aec_wrapper(parallel_env(scenario, **kwargs))
+
+
+def env(scenario=None, **kwargs) -> AECEnv:
+    """The AEC environment as PettingZoo's own are made: :func:`raw_env` in PettingZoo's
+    ``OrderEnforcingWrapper`` (an error for a step before ``reset``).
+
+    Parameters
+    ----------
+    scenario : Scenario, str or None
+        As :func:`parallel_env`.
+    **kwargs
+        As :func:`parallel_env`.
+
+    Returns
+    -------
+    pettingzoo.AECEnv
+    """
+    from pettingzoo.utils.wrappers import OrderEnforcingWrapper
+
+    return OrderEnforcingWrapper(raw_env(scenario, **kwargs))

@@ -6,7 +6,10 @@ the scenario's laws at every 5 ms sample.  Observations ``(B, D)`` float32 in [-
 (:mod:`mesc.envs.layout`), actions ``(B, 2)`` float32 in [-1, 1] (each axis times the speed
 limit: the earth-frame velocity command, then limited to the speed limit by magnitude),
 rewards of :class:`~mesc.envs.batched.Rewards`.  Next-step autoreset per game, one
-generator per game (:mod:`mesc.envs.lanes`).
+generator per game (:mod:`mesc.envs.lanes`).  The infos (``t``, ``encircled``,
+``captured``, ``collision``: arrays of ``B``) come with Gymnasium's masks ``_t``,
+``_encircled``, ... as ``SyncVectorEnv`` gives them, so that a wrapper reads the same infos
+on every vectorisation mode.
 
 Roles (``role``): ``"pursuer"`` (pursuer ``learner`` learns; its teammates run the scenario's
 controller kind; the evaders their motion, or the evader strategy ``opponent``: ``"flee"``,
@@ -175,10 +178,17 @@ class PursuitVectorEnv(VectorEnv):
             "collision": g.collided.copy(),
         }
 
+    def _vector_infos(self) -> dict:
+        """:meth:`_infos` with the mask ``_key`` of every key (every game has every key),
+        as ``SyncVectorEnv`` gives them for the single environments' infos."""
+        infos = self._infos()
+        every = np.ones(self.num_envs, dtype=np.bool_)
+        return {**infos, **{f"_{k}": every.copy() for k in infos}}
+
     def reset(self, *, seed=None, options: dict | None = None):
         """Start every game: ``seed`` None, an int (game ``i`` gets ``seed + i``) or one per game."""
         self.lanes.reset(seed)
-        return self._obs(), self._infos()
+        return self._obs(), self._vector_infos()
 
     def _scaled(self, actions, out) -> None:
         """Actions ``(B, 2)`` in [-1, 1] as velocity commands (m/s) into ``out`` (B, 2)."""
@@ -199,7 +209,7 @@ class PursuitVectorEnv(VectorEnv):
         self._scaled(actions, self.game.command_buffer[self.robot].T)
         out, _ = self.lanes.step(None)
         rew = out["rewards"][:, self.robot]
-        return self._obs(), rew, out["terminated"], out["truncated"], self._infos()
+        return self._obs(), rew, out["terminated"], out["truncated"], self._vector_infos()
 
     def close_extras(self, **kwargs) -> None:
         self.game.stepper = None
