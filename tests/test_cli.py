@@ -197,7 +197,7 @@ def test_file_system_failure_is_one_line_and_leaves_nothing(tmp_path, monkeypatc
 
     from mesc import runner
 
-    def full(ds, path, prov=None):
+    def full(ds, path, prov=None, **kw):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
     monkeypatch.setattr(runner, "save_dataset", full)

@@ -148,7 +148,7 @@ def test_markdown_table_shows_paper_nominal_and_ensemble(short_c1):
     text = "\n".join(lines)
     assert "| pursuer-pursuer | 2.071 | " in text
     assert f"{st['min_pursuer_evader_m']['median']:.3f}" in text
-    assert "contact rate" in text and "of 2" in text
+    assert "| games with any contact | 0 | " in text and "(0 of 2)" in text
 
 
 def test_band_figure_has_three_panels_and_needs_recordings(short_c1):

@@ -319,6 +319,23 @@ def test_obstacle_labels_sit_under_their_disc_and_moving_ones_say_when(c1):
     plt.close(fig)
 
 
+def test_the_enlarged_panel_numbers_the_obstacles_its_title_counts(c1):
+    import re
+
+    fig = pl.plot_trajectories(c1, title="C1")
+    zoom = fig.axes[1]
+    m = re.fullmatch(
+        r"enlarged: the (\d+) obstacles? a pursuer came within r_obs of \(([#\d, ]+)\)",
+        zoom.get_title(),
+    )
+    assert m, zoom.get_title()
+    tags = [a.get_text() for a in zoom.texts if re.fullmatch(r"#\d+", a.get_text())]
+    assert int(m[1]) == len(tags) == len(m[2].split(", ")) and m[2].split(", ") == tags
+    near, _ = pl._interacting_obstacles(c1, 0, slice(None))
+    assert tags == [f"#{k}" for k in near]
+    plt.close(fig)
+
+
 def test_static_obstacles_of_a_failed_game_are_not_called_moving():
     """A game that blew up has no states after its failure; its static obstacles still
     stand where they were (they were taken for moving ones when recorded as NaN)."""

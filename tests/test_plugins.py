@@ -426,3 +426,19 @@ def test_evader_registration_in_python(site):
         mesc.register_evader("short", _P, _ok)
     strat = mesc.register_evader("cruise_py", _P, command, uses_motion=True)
     assert strat.name in mesc.evaders.strategies() and strat.plugin.module == __name__
+
+
+def test_the_error_docs_plugins_shows_is_what_mesc_prints(site, tmp_path):
+    """docs/plugins.md's unknown-kind error, remade by ``mesc validate`` of the example game
+    with the name misspelt ("..." in the docs stands for what a reader's list holds)."""
+    import re
+
+    doc = (ROOT / "docs" / "plugins.md").read_text().splitlines()
+    i = doc.index("$ mesc validate bad.toml")
+    shown = doc[i + 1]
+    text = (EXAMPLE / "khatib_game.toml").read_text().replace('kind = "khatib"', 'kind = "khatibb"')
+    (tmp_path / "bad.toml").write_text(text)
+    proc = _mesc(site, "validate", "bad.toml", cwd=tmp_path)
+    assert proc.returncode == 2
+    pattern = ".*".join(re.escape(part) for part in shown.split("..."))
+    assert re.fullmatch(pattern, proc.stderr.strip()), (shown, proc.stderr)

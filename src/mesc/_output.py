@@ -91,16 +91,45 @@ def command_line(argv: Iterable[str]) -> Iterator[None]:
 
 #: Folders this process has put in place (what an interruption message can say was kept).
 committed: list[Path] = []
-_critical = {"depth": 0, "pending": 0}
+#: ``depth``/``pending``: :func:`critical` sections; ``received``: the signal the CLI's
+#: handler took (0: none), kept after its exception is raised, which can be lost.
+_critical = {"depth": 0, "pending": 0, "received": 0}
 
 
 def defer_signal(signum: int) -> bool:
-    """For a signal handler: inside :func:`critical`, note ``signum`` and return ``True``
-    (the handler then returns; the interruption is raised when the section ends)."""
+    """For a signal handler: note that ``signum`` arrived (:func:`honour_signal`); inside
+    :func:`critical`, return ``True`` (the handler then returns; the interruption is raised
+    when the section ends)."""
+    _critical["received"] = signum
     if _critical["depth"]:
         _critical["pending"] = signum
         return True
     return False
+
+
+def received_signal() -> int:
+    """The signal the CLI's handler took since :func:`clear_signal` (0: none)."""
+    return _critical["received"]
+
+
+def clear_signal() -> None:
+    """Forget a signal taken (the CLI, at the start and end of a command)."""
+    _critical["received"] = _critical["pending"] = 0
+
+
+def honour_signal() -> None:
+    """Raise :class:`~mesc.errors.Terminated` if a signal arrived, before anything is put in
+    place.
+
+    The handler's exception is lost where the signal lands in a finaliser (a ``__del__``
+    or a weakref callback of h5py, Arrow or matplotlib run while a file is written): Python
+    prints it as "Exception ignored" and the writer goes on.  Every rename into place
+    (:func:`atomic_folder`, :func:`write_atomic`) asks first, so an interruption is
+    honoured wherever it landed."""
+    from .errors import Terminated
+
+    if _critical["received"]:
+        raise Terminated(_critical["received"])
 
 
 @contextmanager
@@ -205,22 +234,63 @@ def check_out(out: str | Path, *, force: bool = False, protect: Iterable[str | P
             ) from None
         if "sweep.json" in names:
             raise OutputError(
-                f"`--out` {text!r} holds a sweep (sweep.json and its chunks); choose a new "
-                "folder, or pass --force to replace it"
+                f"`--out` {text!r} holds a sweep (sweep.json and its chunks, "
+                f"{_count(_files_under(path))}); choose a new folder, or pass --force to "
+                "delete them all and replace the folder"
             )
         if names and MARKER not in names:
+            files = _files_under(path)
+            held = f"it holds {shown_files(files)}" if files else "it holds only folders"
             raise OutputError(
-                f"`--out` {text!r} exists and was not written by mesc (no {MARKER} file); "
-                "choose a new folder, or pass --force to replace it"
+                f"`--out` {text!r} exists and was not written by mesc (no {MARKER} file; "
+                f"{held}); choose a new folder, or pass --force to delete everything in it"
             )
         extra = foreign_files(path) if names else []
         if extra:
-            shown = ", ".join(extra[:3]) + (f" and {len(extra) - 3} more" if len(extra) > 3 else "")
             raise OutputError(
-                f"`--out` {text!r} holds files mesc did not write ({shown}); move them, "
-                "choose a new folder, or pass --force to replace it with them"
+                f"`--out` {text!r} holds files mesc did not write ({shown_files(extra)}); move "
+                "them, choose a new folder, or pass --force to delete them with the folder"
             )
     return path
+
+
+def _count(files: list[str]) -> str:
+    return f"{len(files)} file{'s' * (len(files) != 1)}"
+
+
+def shown_files(files: list[str], first: int = 3) -> str:
+    """``files`` for a message: the first few by name, then how many more."""
+    more = len(files) - first
+    return ", ".join(files[:first]) + (f" and {more} more" if more > 0 else "")
+
+
+#: What :func:`atomic_folder` removed when it replaced a folder (by the folder's resolved
+#: path): the files mesc did not write (a user's, under ``--force``), and those an
+#: earlier run of mesc wrote that the new folder no longer has.
+removed: dict[Path, tuple[list[str], list[str]]] = {}
+
+
+def removal_note(out: str | Path) -> str:
+    """What replacing ``out`` removed, for a message ("" if nothing)."""
+    theirs, ours = removed.get(Path(out).resolve(), ([], []))
+    parts = []
+    if theirs:
+        parts.append(f"--force deleted {_count(theirs)} mesc did not write: {shown_files(theirs)}")
+    if ours:
+        parts.append(f"removed {shown_files(ours)} of the earlier run")
+    return "; ".join(parts)
+
+
+def _removed_by_replacing(out: Path, tmp: Path) -> tuple[list[str], list[str]]:
+    """The files of ``out`` that replacing it by ``tmp`` removes: (not mesc's, mesc's)."""
+    if not out.is_dir():
+        return [], []
+    new = set(_files_under(tmp))
+    gone = [f for f in _files_under(out) if f not in new]
+    if not (out / MARKER).exists():
+        return gone, []
+    theirs = set(foreign_files(out))
+    return [f for f in gone if f in theirs], [f for f in gone if f not in theirs]
 
 
 def _missing_parents(out: Path) -> list[Path]:
@@ -285,6 +355,8 @@ def atomic_folder(
             "only the files listed here.\n" + "\n".join([_FILES, *_files_under(tmp)]) + "\n"
         )
         check_out(out, force=force, protect=protect)
+        gone = _removed_by_replacing(out, tmp)
+        honour_signal()
         with critical():
             try:
                 if out.exists():
@@ -299,6 +371,7 @@ def atomic_folder(
                     f"`--out` {str(out)!r}: cannot rename into place ({exc.strerror})"
                 ) from None
             committed.append(out)
+            removed[out.resolve()] = gone
             if old is not None:
                 shutil.rmtree(old, ignore_errors=True)
     except BaseException:
@@ -328,16 +401,75 @@ def json_text(obj, indent: int = 1) -> str:
     return json.dumps(json_safe(obj), indent=indent, allow_nan=False)
 
 
+def size_text(n: float) -> str:
+    """A size in bytes for a message: ``"3.2 MB"``."""
+    for unit in ("bytes", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.1f} {unit}"
+        n /= 1000
+    raise AssertionError  # unreachable
+
+
+def _free_bytes(path: Path) -> int | None:
+    for folder in (path, *path.parents):
+        try:
+            return shutil.disk_usage(folder).free
+        except OSError:
+            continue
+    return None
+
+
+def no_space(path: Path, needed: int, shown: str | Path | None = None) -> OutputError:
+    """The one-line error for a file that does not fit on its device: which file, how much
+    it needs, how much is free (``shown``: the name to give, the final one)."""
+    free = _free_bytes(path.parent)
+    room = "" if free is None else f", {size_text(free)} free"
+    return OutputError(
+        f"{shown or path}: no space left on the device ({size_text(needed)} to write{room})"
+    )
+
+
+def _is_full(exc: OSError) -> bool:
+    import errno
+
+    return exc.errno in (errno.ENOSPC, errno.EDQUOT)
+
+
+def write_bytes(path: Path, data: bytes, shown: str | Path | None = None) -> None:
+    """Write ``data`` to a new file ``path`` (in a temporary output folder), refusing first
+    if the device has no room for it and turning a full device met while writing into
+    :func:`no_space`'s one line (a library writing the file itself, as HDF5 does, can
+    crash the process on a full disk: serialise to memory, then write here)."""
+    free = _free_bytes(path.parent)
+    if free is not None and free < len(data):
+        raise no_space(path, len(data), shown)
+    try:
+        with open(path, "wb") as fh:
+            fh.write(data)
+    except OSError as exc:
+        path.unlink(missing_ok=True)
+        if _is_full(exc):
+            raise no_space(path, len(data), shown) from None
+        raise
+
+
 def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary sibling renamed into place (synced
-    first): an interrupted write leaves the old file, or none, never half of one."""
+    first): an interrupted write leaves the old file, or none, never half of one; a full
+    device is one line naming the file (:func:`no_space`)."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         with open(tmp, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        honour_signal()
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        if _is_full(exc):
+            raise no_space(path, len(data)) from None
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from ._output import command_line
-from .errors import MescError, Terminated
+from .errors import MescError, OutputError, Terminated
 
 
 class _Parser(argparse.ArgumentParser):
@@ -273,10 +273,20 @@ def _run(args: argparse.Namespace) -> int:
         args.scenario, args.out, seed=args.seed, animate=args.animate, progress=say,
         settings=parse_settings(args.set), html=args.html, force=args.force,
     )  # fmt: skip
+    note = _removal(args.out)
     if say:
         names = sorted(p.name for p in Path(args.out).iterdir() if not p.name.startswith("."))
-        say(f"wrote {args.out}/: {', '.join(names)}")
+        say(f"wrote {args.out}/: {', '.join(names)}{f' ({note})' if note else ''}")
+    elif "--force" in note:  # a user's files deleted: said even with --quiet
+        print(f"mesc: {args.out}: {note}", file=sys.stderr)
     return 0
+
+
+def _removal(out: str) -> str:
+    """What replacing the folder ``out`` removed (:func:`mesc._output.removal_note`)."""
+    from ._output import removal_note
+
+    return removal_note(out)
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -288,13 +298,13 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from .runner import check_record_size, describe, load_with_settings
-    from .scenario_file import dumps, shipped_names
+    from .scenario_file import dumps, shipped_name, written_kind
     from .sweep import load_sweep_file, parse_settings
 
     settings = parse_settings(args.set)
     sc = load_with_settings(args.scenario, settings)
     check_record_size(sc.realize())  # the draws must succeed, the record fit in memory
-    if not isinstance(args.scenario, str) or args.scenario not in shipped_names():
+    if shipped_name(args.scenario) is None:
         import tomllib
 
         from .scenario_file import read_text
@@ -306,7 +316,7 @@ def _validate(args: argparse.Namespace) -> int:
     if args.show:
         sys.stdout.write(dumps(sc))
     else:
-        print(f"ok: {describe(sc)}")
+        print(f"ok: {describe(sc, written_kind(args.scenario, settings))}")
     return 0
 
 
@@ -328,8 +338,13 @@ def _reproduce(args: argparse.Namespace) -> int:
             args.out, experiments, model=args.model, progress=None if args.quiet else _stderr,
             ensemble=ensemble,
         )  # fmt: skip
+    note = _removal(args.out)
     if not args.quiet:
-        _stderr(f"wrote {args.out}/metrics.json and {args.out}/report.md")
+        _stderr(
+            f"wrote {args.out}/metrics.json and {args.out}/report.md{f' ({note})' if note else ''}"
+        )
+    elif "--force" in note:
+        print(f"mesc: {args.out}: {note}", file=sys.stderr)
     return 0
 
 
@@ -383,6 +398,15 @@ def _sweep(args: argparse.Namespace) -> int:
                 "(rerun the same command with --resume to run the rest)"
             )
         raise
+    except (OSError, OutputError) as exc:  # a full disk (mesc._output.no_space), ...
+        kept = chunks_on_disk(args.out, spec)
+        if not kept or kept == spec.total:
+            raise
+        text = str(exc) if isinstance(exc, OutputError) else f"{exc.filename}: {exc.strerror}"
+        raise OutputError(
+            f"{text}; kept {kept} of {spec.total} games in {args.out} (make room, then rerun "
+            "the same command with --resume to run the rest)"
+        ) from None
     finally:
         if bar is not None:
             bar.close()
@@ -399,7 +423,8 @@ def _summarize(args: argparse.Namespace) -> int:
 
     _, text = summarize(args.folder, force=args.force)
     print(text)
-    print(f"(figures and summary.json in {args.folder}/summary)")
+    note = _removal(str(Path(args.folder) / "summary"))
+    print(f"(figures and summary.json in {args.folder}/summary{f'; {note}' if note else ''})")
     return 0
 
 
@@ -483,13 +508,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         from ._jit import compile_messages
 
         compile_messages(False)
+    from ._output import clear_signal, received_signal
+
     handlers = {}
+    clear_signal()
+    hook = sys.unraisablehook
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             handlers[sig] = signal.signal(sig, _on_signal)
+        sys.unraisablehook = _unraisable(hook)
     try:
         with command_line(["mesc", *argv]):
-            return _dispatch(args)
+            code = _dispatch(args)
+        if received_signal():  # its exception was lost in a finaliser after the last write
+            return _report_interrupt(args, Terminated(received_signal()))
+        return code
     except KeyboardInterrupt as exc:
         return _report_interrupt(args, exc)
     except BrokenPipeError:
@@ -518,6 +551,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         for sig, old in handlers.items():
             signal.signal(sig, old)
+        sys.unraisablehook = hook
+        clear_signal()
+
+
+def _unraisable(default):
+    """A ``sys.unraisablehook`` that keeps quiet about the CLI's interruption raised in a
+    finaliser (where Python cannot raise it: :func:`mesc._output.honour_signal` raises it
+    again before anything is put in place) and passes anything else to ``default``."""
+
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            return
+        default(unraisable)
+
+    return hook
 
 
 def _interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:

@@ -309,13 +309,16 @@ def markdown_table(
     n = ensemble["runs"]
     lo, hi = ensemble["contact_rate_ci95"]
     lines += [
-        f"| contact rate (games with any contact) | {paper_contact} | "
-        f"{'1' if nominal.get('collision') else '0'} | {ensemble['contact_rate']:.3f} "
-        f"({round(ensemble['contact_rate'] * n)} of {n}: pursuer-pursuer {c['pursuer_pursuer']}, "
-        f"pursuer-evader {c['pursuer_evader']}, pursuer-obstacle {c['pursuer_obstacle']}) | "
-        f"95 % interval {lo:.3f} | {hi:.3f} | – |",
         "",
-    ]
+        "| contacts | paper | nominal | ensemble rate | 95 % interval (Wilson) | games with a contact, by pair |",
+        "|---|---|---|---|---|---|",
+        f"| games with any contact | {paper_contact} | "
+        f"{'yes' if nominal.get('collision') else 'no'} | {ensemble['contact_rate']:.3f} "
+        f"({round(ensemble['contact_rate'] * n)} of {n}) | {lo:.3f}-{hi:.3f} | "
+        f"pursuer-pursuer {c['pursuer_pursuer']}, pursuer-evader {c['pursuer_evader']}, "
+        f"pursuer-obstacle {c['pursuer_obstacle']} |",
+        "",
+    ]  # fmt: skip
     return lines
 
 

@@ -493,7 +493,9 @@ def plot_trajectories(
         _obstacle_handles(az, result, b, t_end, plt)
         _draw_paths(az, result, b, keep, plt, cols)
         c = np.concatenate([batch.obs_pos[b, near], near_at])
-        for k in range(batch.obs_pos.shape[1]):  # index labels (the order of the scenario file)
+        # index labels (the order of the scenario file) on the obstacles the title counts;
+        # the others in view are drawn unlabelled
+        for k in near:
             xy = batch.obs_pos[b, k]
             r_k = float(batch.obs_radius[b, k])
             az.annotate(
@@ -521,8 +523,10 @@ def plot_trajectories(
         box = np.concatenate([near_at - dik - 2, near_at + dik + 2]) if near_at.size else c
         _frame(az, box, pad=0.0)
         ax.indicate_inset_zoom(az, edgecolor="0.4")
+        named = ", ".join(f"#{k}" for k in near)
+        plural = "obstacle" if near.size == 1 else "obstacles"
         az.set_title(
-            f"enlarged: around the {near.size} obstacle(s) a pursuer came within r_obs of",
+            f"enlarged: the {near.size} {plural} a pursuer came within r_obs of ({named})",
             fontsize=10,
         )
         az.grid(True, alpha=0.3)

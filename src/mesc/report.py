@@ -313,6 +313,147 @@ def _ensemble_lines(c: dict, pc: dict) -> list[str]:
     return lines
 
 
+#: The report's section headings (the summary links to them).
+HEADINGS = {
+    "A": "A. Modified BC with a moving waypoint (Section III.A, Table III, Figs. 5-7)",
+    "B": "B. Standard vs modified ESC (Section III.B, Table IV, Figs. 8-11)",
+    "C1": "C1. Pursuit-evasion game, scenario 1 (Section III.C, Tables V-VI, Fig. 12)",
+    "C2": "C2. Pursuit-evasion game, scenario 2 (Section III.C, Tables V-VII, Fig. 13)",
+}
+
+
+def anchor(heading: str) -> str:
+    """The link target of a Markdown heading as GitHub and mkdocs make it (lower case,
+    punctuation dropped, spaces to hyphens)."""
+    kept = "".join(ch for ch in heading.lower() if ch.isalnum() or ch in " -_")
+    return "#" + kept.replace(" ", "-")
+
+
+def _rel(ours, paper) -> float:
+    """The relative difference of ``ours`` from ``paper`` (%)."""
+    return 100.0 * (float(ours) - float(paper)) / float(paper)
+
+
+def _link(name: str) -> str:
+    return f"[{name}]({anchor(HEADINGS[name])})"
+
+
+def _verdict(pct: list[float], within: float, plural: bool = False) -> str:
+    """The verb: reproduces if every relative difference ``pct`` (%) is within ``within`` %."""
+    if max(map(abs, pct)) <= within:
+        return "reproduce" if plural else "reproduces"
+    return "do not reproduce" if plural else "does not reproduce"
+
+
+def summary_lines(metrics: dict, within: float = 5.0) -> list[str]:
+    """The report's opening verdict in words, each number and word computed from
+    ``metrics``: a quantity "reproduces" where ours is within ``within`` % of the paper's.
+
+    In the paper's experiments: A's settling times reproduce, B's formation with the
+    equal gains, C's final formation; C's pursuer-obstacle minima do not, and C2's jittered
+    ensemble touches where the paper says "no collision"."""
+    paper = metrics["paper"]
+    out = []
+    if "A" in metrics:
+        a, pa = metrics["A"], paper["A"]
+        st = [_rel(a[f"settling_time_{k}_s"], pa[f"settling_time_{k}_s"]) for k in "xy"]
+        ms = [_rel(a[f"mse_{k}"], pa[f"mse_{k}"]) for k in "xy"]
+        out.append(
+            f"- **{_link('A')}: the settling times {_verdict(st, within, True)}** (mean settling "
+            f"time x {st[0]:+.1f} %, y {st[1]:+.1f} % from the paper's); the steady-state "
+            f"mean-square errors {_verdict(ms, within, True)} (x {ms[0]:+.1f} %, y {ms[1]:+.1f} %: "
+            f"{_fmt(a['mse_x'])} and {_fmt(a['mse_y'])} m²/s² against {_fmt(pa['mse_x'])} and "
+            f"{_fmt(pa['mse_y'])})."
+        )
+    if "B" in metrics:
+        b, pb = metrics["B"], paper["B"]["modified"]
+        pair = ("pursuer_pursuer", "pursuer_evader")
+        t4 = [_rel(b["modified"][f"analytic_{k}_m"], pb[f"final_{k}_m"]) for k in pair]
+        text = (
+            f"- **{_link('B')}**: with Table IV's gains the formation's equilibrium "
+            f"{_verdict(t4, within)} the paper's {_fmt(pb['final_pursuer_pursuer_m'])} / "
+            f"{_fmt(pb['final_pursuer_evader_m'])} m ({t4[0]:+.1f} % / {t4[1]:+.1f} %)"
+        )
+        if "equal_gains" in b:
+            eg = b["equal_gains"]
+            e = [_rel(eg[f"mean_final_{k}_m"], pb[f"final_{k}_m"]) for k in pair]
+            text += (
+                f"; with the equal gains K_at = K_aa = {_fmt(eg['k_at'])}, of which the "
+                f"paper's numbers are the equilibrium, the simulated game **{_verdict(e, within)}"
+                f"** them ({eg['mean_final_pursuer_pursuer_m']:.4f} / "
+                f"{eg['mean_final_pursuer_evader_m']:.4f} m, {e[0]:+.1f} % / {e[1]:+.1f} %)"
+            )
+        out.append(text + ".")
+    games = [n for n in ("C1", "C2") if n in metrics]
+    if games:
+        final = [
+            _rel(float(np.mean(metrics[n][f"final_{k}_m"])), paper[n][f"final_{k}_m"])
+            for n in games
+            for k in ("pursuer_pursuer", "pursuer_evader")
+        ]
+        obst = {n: _rel(metrics[n]["min_pursuer_obstacle_m"], paper[n]["min_pursuer_obstacle_m"]) for n in games}  # fmt: skip
+        text = (
+            f"- **{' and '.join(map(_link, games))}: the final formation "
+            f"{_verdict(final, within)}** (mean final distances at most {max(map(abs, final)):.1f} % "
+            f"from the paper's ≈ 5 / ≈ 3 m); **the closest pursuer-obstacle distance "
+            f"{_verdict(list(obst.values()), within)}** ("
+            + ", ".join(f"{obst[n]:+.0f} % in {n}" for n in games)
+            + ")"
+        )
+        outside = []  # the paper's value beyond the ensemble, on the side of the nominal game
+        for n in games:
+            e = metrics[n].get("ensemble", {}).get("min_pursuer_obstacle_m")
+            if e is None or e["p10"] is None or abs(obst[n]) <= within:
+                continue
+            pv = paper[n]["min_pursuer_obstacle_m"]
+            if (obst[n] > 0 and pv < e["p10"]) or (obst[n] < 0 and pv > e["p90"]):
+                outside.append(n)
+        if outside:
+            runs = metrics[outside[0]]["ensemble"]["runs"]
+            text += (
+                ": systematic, not chaotic (the paper's value lies beyond the 10th-90th "
+                f"percentiles of the {runs} jittered games in {' and '.join(outside)}; the "
+                "paper's pursuers passed the obstacles while still far from the evader, "
+                "docs/interpretation.md, section 7)"
+            )
+        others = [
+            f"{n} {label} {_rel(metrics[n][f'min_{k}_m'], paper[n][f'min_{k}_m']):+.0f} %"
+            for n in games
+            for k, label in (("pursuer_pursuer", "pursuer-pursuer"), ("pursuer_evader", "pursuer-evader"))
+        ]  # fmt: skip
+        out.append(text + f". The other closest distances: {', '.join(others)}.")
+    for n in games:
+        c = metrics[n]
+        e = c.get("ensemble")
+        if e is None or not e["contact_rate"]:
+            continue
+        lo, hi = e["contact_rate_ci95"]
+        hits = round(e["contact_rate"] * e["runs"])
+        kinds = ", ".join(f"{v} {k.replace('_', '-')}" for k, v in e["contacts"].items() if v)
+        nominal = "touches too" if c["collision"] else "has no contact"
+        out.append(
+            f'- **{_link(n)}: the paper\'s "no collision" does not hold for jittered starts**: '
+            f"the nominal game {nominal}, but {hits} of the {e['runs']} games with starts "
+            f"jittered by {e['position_jitter_m'] * 1e3:g} mm touch "
+            f"({100 * e['contact_rate']:.1f} %, 95 % interval {100 * lo:.1f}-{100 * hi:.1f} %; "
+            f"{kinds}): the game is sensitive to its start (docs/interpretation.md, sections 5 "
+            "and 7)."
+        )
+    if not out:
+        return []
+    return [
+        "## Summary",
+        "",
+        f'Ours "reproduces" a number of the paper where it is within {within:g} % of it.',
+        "",
+        *out,
+        "",
+        "The choices behind each number, and the command that remakes it, are in "
+        "`docs/interpretation.md`.",
+        "",
+    ]
+
+
 def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: ExperimentSettings) -> str:
     """The side-by-side report: every number of Section III, paper vs ours."""
     paper = metrics["paper"]
@@ -332,11 +473,12 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
         "C1 and C2); "
         "the scenario files are `mesc/scenarios/*.toml`.",
         "",
+        *summary_lines(metrics),
     ]
     if "A" in metrics:
         a, pa = metrics["A"], paper["A"]
         lines += [
-            "## A. Modified BC with a moving waypoint (Section III.A, Table III, Figs. 5-7)",
+            f"## {HEADINGS['A']}",
             "",
             "| quantity | paper | ours | difference |",
             "|---|---|---|---|",
@@ -363,7 +505,7 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
         b, pb = metrics["B"], paper["B"]["modified"]
         mod, std = b["modified"], b["standard"]
         lines += [
-            "## B. Standard vs modified ESC (Section III.B, Table IV, Figs. 8-11)",
+            f"## {HEADINGS['B']}",
             "",
             "| quantity | paper | ours (modified) | difference |",
             "|---|---|---|---|",
@@ -392,9 +534,8 @@ def report_markdown(metrics: dict, figs: dict[str, list[str]], settings: Experim
         if name not in metrics:
             continue
         c, pc = metrics[name], paper[name]
-        fig_no = "12" if name == "C1" else "13"
         lines += [
-            f"## {name}. Pursuit-evasion game, scenario {name[1]} (Section III.C, Tables V-{'VI' if name == 'C1' else 'VII'}, Fig. {fig_no})",
+            f"## {HEADINGS[name]}",
             "",
             "| quantity | paper | ours | difference |",
             "|---|---|---|---|",

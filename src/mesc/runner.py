@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from collections.abc import Callable
@@ -13,7 +14,7 @@ from .engine import Result, simulate
 from .errors import ParameterError
 from .metrics import game_metrics
 from .report import _jsonable
-from .scenario_file import dumps, load_scenario, with_settings
+from .scenario_file import dumps, load_scenario, with_settings, written_kind
 from .trajectory import save_dataset, to_dataset
 from .world import Scenario
 
@@ -24,8 +25,9 @@ def run_scenario(scenario: Scenario | str | Path, seed: int | None = None) -> Re
     return simulate(sc.realize(seed))
 
 
-def describe(sc: Scenario) -> str:
-    """One line describing a scenario (what `mesc validate` prints)."""
+def describe(sc: Scenario, kind: str | None = None) -> str:
+    """One line describing a scenario (what `mesc validate` prints); ``kind``: the
+    controller kind as the file wrote it (an alias), shown with the registered name."""
     drawn = ""
     if sc.random is not None:
         drawn = f", random: {len(sc.random.pursuers)} pursuer(s) and {sc.random.obstacles} obstacle(s) drawn"
@@ -43,10 +45,12 @@ def describe(sc: Scenario) -> str:
             f"{sc.name} ({sc.kind}): {len(sc.evaders)} robot(s) following velocity schedules, "
             f"{len(sc.obstacles)} obstacle(s){moving_txt}; {timing}"
         )
+    written = sc.controller.kind
+    if kind is not None and kind != written:
+        written = f"{kind} ({written})"
     return (
         f"{sc.name} ({sc.kind}): {len(sc.pursuers)} pursuer(s), {len(sc.evaders)} evader(s), "
-        f"{len(sc.obstacles)} obstacle(s){moving_txt}{drawn}; controller {sc.controller.kind}, "
-        f"{timing}"
+        f"{len(sc.obstacles)} obstacle(s){moving_txt}{drawn}; controller {written}, {timing}"
     )
 
 
@@ -120,7 +124,7 @@ def run_to_folder(
     import matplotlib.pyplot as plt
 
     from . import plotting
-    from ._output import provenance
+    from ._output import provenance, write_bytes
 
     say = progress or (lambda msg: None)
     sc = load_with_settings(scenario, settings)
@@ -136,22 +140,31 @@ def run_to_folder(
             f"{'--animate' if animate else '--html'} draws; set it to 1 or more"
         )
     with atomic_folder(out, force=force, protect=protect) as tmp:
-        say(f"running {describe(game)}")
+        kind = None if isinstance(scenario, Scenario) else written_kind(scenario, settings)
+        say(f"running {describe(game, kind)}")
         result = simulate(game)
         metrics = _metrics(result, game)
-        (tmp / "metrics.json").write_text(
-            json.dumps(_jsonable(metrics), indent=2, allow_nan=False) + "\n"
+        final = Path(out)
+
+        def write(name: str, data: bytes) -> None:  # a full disk: one line naming the file
+            write_bytes(tmp / name, data, final / name)
+
+        write(
+            "metrics.json",
+            (json.dumps(_jsonable(metrics), indent=2, allow_nan=False) + "\n").encode(),
         )
-        (tmp / "scenario.toml").write_text(dumps(game))
+        write("scenario.toml", dumps(game).encode())
         if not recorded:  # the metrics are online: they need no recording
             say("no trajectory recorded (simulation.record_every = 0): no trajectory.nc, figures")
             return metrics
         say("writing trajectory.nc")
         ds = to_dataset(result, 0, game, metrics)
-        save_dataset(ds, tmp / "trajectory.nc", provenance())
+        save_dataset(ds, tmp / "trajectory.nc", provenance(), shown=final / "trajectory.nc")
         for name, fig in plotting.game_figures(result).items():
-            fig.savefig(tmp / f"{name}.png", dpi=110)
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=110)
             plt.close(fig)
+            write(f"{name}.png", buf.getvalue())
         if animate:
             movie = "animation.mp4" if plotting.ffmpeg_path() else "animation.gif"
             say(f"rendering {movie}")

@@ -483,9 +483,54 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError("`scenario` must name a file, got an empty string")
     if "\x00" in str(path):
         raise ScenarioError(f"{str(path)!r}: a file name cannot contain a NUL character")
-    if not p.exists() and p.suffix == "" and str(path) in shipped_names():
-        return shipped(str(path))
+    name = shipped_name(path)
+    if name is not None:
+        return shipped(name)
+    if not p.exists() and p.suffix == "" and len(p.parts) == 1:
+        raise ScenarioError(_not_shipped(str(path)))
     return loads(read_text(p), str(path))
+
+
+def written_kind(path: str | Path, settings: dict[str, Any] | None = None) -> str | None:
+    """The controller kind as a scenario file (or a shipped name) writes it, ``--set
+    controller.kind`` first: ``"mesc"`` where the scenario holds ``"modified"`` (the
+    alias resolved); ``None`` if neither names one or the file cannot be read."""
+    import tomllib
+
+    if settings and "controller.kind" in settings:
+        return str(settings["controller.kind"])
+    name = shipped_name(path)
+    try:
+        doc = tomllib.loads(read_text(shipped_path(name) if name else path))
+    except (ScenarioError, tomllib.TOMLDecodeError):
+        return None
+    kind = (
+        doc.get("controller", {}).get("kind") if isinstance(doc.get("controller"), dict) else None
+    )
+    return kind if isinstance(kind, str) else None
+
+
+def shipped_name(path: str | Path) -> str | None:
+    """The shipped scenario that ``path`` names, where no such file exists: the name
+    itself, or the one shipped name it matches ignoring case (``"c1"``: ``"C1"``)."""
+    text = str(path)
+    if Path(text).exists() or Path(text).suffix or len(Path(text).parts) != 1:
+        return None
+    names = shipped_names()
+    if text in names:
+        return text
+    folded = [n for n in names if n.casefold() == text.casefold()]
+    return folded[0] if len(folded) == 1 else None
+
+
+def _not_shipped(text: str) -> str:
+    import difflib
+
+    names = shipped_names()
+    folded = {n.casefold(): n for n in names}
+    close = [folded[c] for c in difflib.get_close_matches(text.casefold(), folded, 2, 0.5)]
+    hint = f"; did you mean {' or '.join(close)}?" if close else ""
+    return f"{text}: no such file, and not a shipped scenario (shipped: {', '.join(names)}){hint}"
 
 
 def _setting_path(key: str) -> list[str | int]:
