@@ -11,6 +11,7 @@ nav:
   - Extensions: extensions.md
   - Plug-ins: plugins.md
   - Environments: envs.md
+  - Robotics tools: robotics.md
   - Interpretation: interpretation.md
   - API reference:
       - Overview: api.md

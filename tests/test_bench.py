@@ -87,6 +87,8 @@ def test_compile_bench_runs_each_kind_in_a_fresh_process_on_one_empty_cache(monk
     text = bench.format_compile_bench(r)
     assert text.count("| the driver | 12.5 |") == 2
     assert "| modified | full | **all of the kind's paths** | **0.5** | 500 MB |" in text
+    assert "| modified | empty | the driver |" in text  # the first kind: an empty cache
+    assert "| robust | the kinds above | the driver |" in text  # what they compiled cached
     # the built-in kinds by default, one per stage (standard and modified share theirs)
     monkeypatch.setattr(bench.subprocess, "run", fake_run)
     calls.clear()

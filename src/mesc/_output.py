@@ -32,6 +32,10 @@ _FILES = "files:"
 #: The HTML replay ``mesc replay FOLDER`` writes into a run folder (its first line).
 REPLAY_NAME = "replay.html"
 REPLAY_TAG = '<!DOCTYPE html><meta name="generator" content="mesc replay">'
+#: The MCAP file ``mesc export FOLDER`` writes into a run folder (:mod:`mesc.robotics`).
+MCAP_NAME = "trajectory.mcap"
+#: The start of the ``library`` of an MCAP file mesc wrote (its header record).
+MCAP_LIBRARY = "mesc "
 
 
 def _files_under(folder: Path) -> list[str]:
@@ -54,10 +58,29 @@ def is_replay(path: Path) -> bool:
         return False
 
 
+def is_mesc_mcap(path: Path) -> bool:
+    """Whether ``path`` is an MCAP file mesc wrote: MCAP's magic, then a header record
+    (opcode 1, its length, the profile and the library as length-prefixed strings) whose
+    library starts with :data:`MCAP_LIBRARY`."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(512)
+    except OSError:
+        return False
+    magic = b"\x89MCAP0\r\n"
+    if not head.startswith(magic) or len(head) < len(magic) + 13 or head[8] != 1:
+        return False
+    at = len(magic) + 9
+    n = int.from_bytes(head[at : at + 4], "little")
+    at += 4 + n
+    m = int.from_bytes(head[at : at + 4], "little")
+    return head[at + 4 : at + 4 + m].decode("utf-8", "replace").startswith(MCAP_LIBRARY)
+
+
 def foreign_files(folder: Path) -> list[str]:
     """The files of a folder mesc wrote that its marker does not list (a user's, put there
-    since), the replay ``mesc replay`` wrote into it excepted; empty for a marker without a
-    list (written before mesc kept one)."""
+    since), the replay ``mesc replay`` and the MCAP file ``mesc export`` wrote into it
+    excepted; empty for a marker without a list (written before mesc kept one)."""
     try:
         lines = (folder / MARKER).read_text(encoding="utf-8", errors="replace").splitlines()
     except OSError:
@@ -68,7 +91,9 @@ def foreign_files(folder: Path) -> list[str]:
     return [
         f
         for f in _files_under(folder)
-        if f not in listed and not (f == REPLAY_NAME and is_replay(folder / f))
+        if f not in listed
+        and not (f == REPLAY_NAME and is_replay(folder / f))
+        and not (f == MCAP_NAME and is_mesc_mcap(folder / f))
     ]
 
 
@@ -457,18 +482,26 @@ def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary sibling renamed into place (synced
     first): an interrupted write leaves the old file, or none, never half of one; a full
     device is one line naming the file (:func:`no_space`)."""
+    write_streamed(path, lambda fh: fh.write(data), len(data))
+
+
+def write_streamed(path: Path, fill, size: int | None = None) -> None:
+    """:func:`write_atomic` of what ``fill(fh)`` writes into the open binary file ``fh``
+    (streamed: nothing is held in memory); ``size`` the bytes expected, if known (said
+    when the device is full)."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         with open(tmp, "wb") as fh:
-            fh.write(data)
+            fill(fh)
             fh.flush()
             os.fsync(fh.fileno())
         honour_signal()
         os.replace(tmp, path)
     except OSError as exc:
+        written = tmp.stat().st_size if tmp.exists() else 0
         tmp.unlink(missing_ok=True)
         if _is_full(exc):
-            raise no_space(path, len(data)) from None
+            raise no_space(path, size if size is not None else written) from None
         raise
     except BaseException:
         tmp.unlink(missing_ok=True)

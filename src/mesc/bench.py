@@ -541,8 +541,16 @@ def format_compile_bench(r: dict) -> str:
         "| kind | cache at start | piece compiled | seconds | process peak memory |",
         "|---|---|---|---|---|",
     ]
+    first = r["rows"][0]["kind"] if r["rows"] else None
     for row in r["rows"]:
-        where = "empty" if row["cache"] == "empty" else "full"
+        # the first pass fills one cache a kind after the other: the first kind finds it
+        # empty, the later ones find what the kinds before them compiled
+        if row["cache"] != "empty":
+            where = "full"
+        elif row["kind"] == first:
+            where = "empty"
+        else:
+            where = "the kinds above"
         for name, sec in row["pieces"]:
             lines.append(f"| {row['kind']} | {where} | {name} | {sec:.1f} | |")
         lines.append(

@@ -121,6 +121,11 @@ def _build() -> argparse.ArgumentParser:
     run.add_argument(
         "--html", action="store_true", help="also write replay.html (interactive, offline)"
     )
+    run.add_argument(
+        "--mcap",
+        action="store_true",
+        help="also write trajectory.mcap (ROS 2 messages: Foxglove, ros2 bag play)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress messages")
     settings(run)
     val = command("validate", "check a scenario file without running it")
@@ -136,6 +141,21 @@ def _build() -> argparse.ArgumentParser:
         default=None,
         help="HTML file (default: FOLDER/replay.html); an existing file is replaced only if "
         "`mesc replay` wrote it",
+    )
+    ex = command("export", "write a `mesc run` folder's game in another format (MCAP)")
+    ex.add_argument("folder", help="folder written by `mesc run` (holds trajectory.nc)")
+    ex.add_argument(
+        "--format",
+        default="mcap",
+        choices=["mcap"],
+        help="mcap: ROS 2 messages in an MCAP file, for Foxglove, PlotJuggler and "
+        "`ros2 bag play` (docs/robotics.md; the default)",
+    )
+    ex.add_argument(
+        "--out",
+        default=None,
+        help="file to write (default: FOLDER/trajectory.mcap); an existing file is replaced "
+        "only if mesc wrote it",
     )
     sw = command("sweep", "run many random games (Monte Carlo) into Parquet chunks")
     sw.add_argument(
@@ -271,7 +291,7 @@ def _run(args: argparse.Namespace) -> int:
     say = None if args.quiet else _stderr
     run_to_folder(
         args.scenario, args.out, seed=args.seed, animate=args.animate, progress=say,
-        settings=parse_settings(args.set), html=args.html, force=args.force,
+        settings=parse_settings(args.set), html=args.html, force=args.force, mcap=args.mcap,
     )  # fmt: skip
     note = _removal(args.out)
     if say:
@@ -293,6 +313,13 @@ def _replay(args: argparse.Namespace) -> int:
     from .replay import write_replay
 
     print(f"wrote {write_replay(args.folder, args.out)}")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .robotics import write_mcap
+
+    print(f"wrote {write_mcap(args.folder, args.out)}")
     return 0
 
 
@@ -483,6 +510,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         "run": _run,
         "validate": _validate,
         "replay": _replay,
+        "export": _export,
         "sweep": _sweep,
         "summarize": _summarize,
         "bench": _bench,

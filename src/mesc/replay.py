@@ -207,26 +207,10 @@ def write_replay(source, path: str | Path | None = None, *, max_frames: int = MA
     pathlib.Path
         The file written.
     """
-    from .errors import ParameterError
+    from .trajectory import trajectory_source
 
-    if isinstance(source, (str, Path)):
-        src = Path(source)
-        if src.is_dir():
-            src = src / "trajectory.nc"
-        if not src.exists():
-            raise ParameterError(f"{src}: no trajectory file (write one with `mesc run`)")
-        from .trajectory import load_trajectory
-
-        ds = load_trajectory(src)
-        default, read = src.parent / "replay.html", src
-    else:
-        ds, default, read = source, None, None
-    if path is None:
-        if default is None:
-            raise ParameterError("`path` is needed when the source is a dataset")
-        path = default
-    path = Path(path)
-    _check_html_out(path, read)
+    ds, out, read = trajectory_source(source, "replay.html", path)
+    _check_html_out(out, read)
     data = replay_data(ds, max_frames=max_frames)
     blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     html = (
@@ -235,10 +219,10 @@ def write_replay(source, path: str | Path | None = None, *, max_frames: int = MA
         .replace("__DATA__", blob)
     )
     try:
-        write_atomic(path, html.encode("utf-8"))
+        write_atomic(out, html.encode("utf-8"))
     except OSError as exc:
-        raise OutputError(f"{str(path)!r}: cannot write the replay ({exc.strerror})") from None
-    return path
+        raise OutputError(f"{str(out)!r}: cannot write the replay ({exc.strerror})") from None
+    return out
 
 
 def _check_html_out(path: Path, source: Path | None) -> None:

@@ -109,6 +109,7 @@ def run_to_folder(
     settings: dict | None = None,
     html: bool = False,
     force: bool = False,
+    mcap: bool = False,
 ) -> dict:
     """Run one game and write ``metrics.json``, ``trajectory.nc``, ``scenario.toml``, figures
     (only the first and the last with ``simulation.record_every = 0``).
@@ -116,7 +117,8 @@ def run_to_folder(
     ``scenario.toml`` is the concrete game that ran (random draws filled in), so
     ``mesc run DIR/scenario.toml`` repeats it exactly.  ``settings`` overrides any field
     (``{"controller.k_at": 0.0005, "simulation.duration": 20}``).  With ``animate`` an
-    ``animation.gif`` is added.  ``out`` is checked (and its temporary sibling created)
+    ``animation.gif`` is added, with ``html`` ``replay.html``, with ``mcap``
+    ``trajectory.mcap`` (:func:`mesc.robotics.write_mcap`).  ``out`` is checked (and its temporary sibling created)
     before the game runs: an existing folder is replaced only if mesc wrote it or
     ``force`` is given, never the current folder or one holding the scenario file.
     Nothing is left behind if the run fails.
@@ -134,10 +136,11 @@ def run_to_folder(
     game = sc.realize(seed)
     check_record_size(game)
     recorded = game.simulation.record_every > 0
-    if not recorded and (animate or html):
+    if not recorded and (animate or html or mcap):
+        flag = "--animate" if animate else "--html" if html else "--mcap"
         raise ParameterError(
             "`simulation.record_every` = 0 records no trajectory, which "
-            f"{'--animate' if animate else '--html'} draws; set it to 1 or more"
+            f"{flag} {'writes' if flag == '--mcap' else 'draws'}; set it to 1 or more"
         )
     with atomic_folder(out, force=force, protect=protect) as tmp:
         kind = None if isinstance(scenario, Scenario) else written_kind(scenario, settings)
@@ -174,4 +177,9 @@ def run_to_folder(
 
             say("writing replay.html")
             write_replay(tmp / "trajectory.nc", tmp / "replay.html")
+        if mcap:
+            from .robotics import write_mcap
+
+            say("writing trajectory.mcap")
+            write_mcap(ds, tmp / "trajectory.mcap")
     return metrics

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -344,3 +345,39 @@ def load_trajectory(path: str | Path):
     except (OSError, ValueError, TypeError) as exc:
         raise MescError(f"{path}: cannot read the trajectory file ({exc})") from None
     return _from_cf(ds)
+
+
+def trajectory_source(source, name: str, path: str | Path | None) -> tuple[Any, Path, Path | None]:
+    """What a writer of a recorded game reads and where it writes (``mesc replay``,
+    ``mesc export``).
+
+    Parameters
+    ----------
+    source : str, Path or xarray.Dataset
+        A ``trajectory.nc``, a ``mesc run`` folder holding one, or the dataset itself.
+    name : str
+        The file written by default, beside the trajectory file.
+    path : str, Path or None
+        The file asked for (None: the default; needed when ``source`` is a dataset).
+
+    Returns
+    -------
+    (xarray.Dataset, pathlib.Path, pathlib.Path or None)
+        The dataset (:func:`load_trajectory`), the file to write, the file read.
+    """
+    from .errors import ParameterError
+
+    if isinstance(source, (str, Path)):
+        src = Path(source)
+        if src.is_dir():
+            src = src / "trajectory.nc"
+        if not src.exists():
+            raise ParameterError(f"{src}: no trajectory file (write one with `mesc run`)")
+        ds, default, read = load_trajectory(src), src.parent / name, src
+    else:
+        ds, default, read = source, None, None
+    if path is None:
+        if default is None:
+            raise ParameterError("`path` is needed when the source is a dataset")
+        path = default
+    return ds, Path(path), read
