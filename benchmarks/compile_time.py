@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-PLUGIN = '''
+PLUGIN = """
 import math
 from dataclasses import dataclass
 from mesc.plugins import rows
@@ -47,7 +47,7 @@ def neighbour(x, y, xj, yj, d, p):
 
 def obstacle(x, y, ox, oy, d, radius, p):
     return 0.0, 0.0
-'''
+"""
 
 GAME = r"""
 import sys, mesc
@@ -104,7 +104,9 @@ def main() -> None:
         shutil.copytree(Path(args.src) / "mesc", copy / "mesc",
                         ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
         cli = copy / "mesc" / "cli.py"
-        cli.write_text(cli.read_text().replace("import argparse\n", "import argparse  # edited\n", 1))
+        cli.write_text(
+            cli.read_text().replace("import argparse\n", "import argparse  # edited\n", 1)
+        )
         _timed([*run, str(work_p / "a")], dict(env, PYTHONPATH=str(copy)),
                "mesc run C1, cli.py edited (a copy elsewhere)")  # fmt: skip
         robust = [*run, str(work_p / "b"), "--set", "controller.kind=robust"]

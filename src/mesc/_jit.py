@@ -434,6 +434,7 @@ def _fixed_lanes(func, lanes: int, memo: dict):
 #: operation each) cost more than a sample of a single game.
 jit_loop = _cached({"_nrt": False})
 
+
 @intrinsic
 def address_of(typingctx, value):
     """A pointer (``voidptr``) to a copy of ``value`` (a block's named tuple of arrays) in

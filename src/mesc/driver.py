@@ -681,13 +681,12 @@ class Stepper:
                     f"got {flags.shape} and {gu.shape}"
                 )
         self._z_after = None
-        return int(
-            self._drive(
-                S, self.W, self.G, self._rec, self.n_e, k1, self.n_steps, self.full,
-                self.euler, self.measured, hold, flags, gu, _NO_IDX, 1, 0, 0, 0, self.tol,
-                self._outs, self._ctrl,
-            )  # fmt: skip
-        )
+        live = self._drive(
+            S, self.W, self.G, self._rec, self.n_e, k1, self.n_steps, self.full,
+            self.euler, self.measured, hold, flags, gu, _NO_IDX, 1, 0, 0, 0, self.tol,
+            self._outs, self._ctrl,
+        )  # fmt: skip
+        return int(live)
 
     def outputs(self) -> dict:
         """The online outputs so far (as :func:`run` returns them)."""
