@@ -7,6 +7,7 @@ strict: true
 nav:
   - Scenarios: scenarios.md
   - Monte Carlo: montecarlo.md
+  - Tuning: tuning.md
   - Robustness: robustness.md
   - Extensions: extensions.md
   - Plug-ins: plugins.md

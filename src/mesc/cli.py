@@ -157,6 +157,30 @@ def _build() -> argparse.ArgumentParser:
         help="file to write (default: FOLDER/trajectory.mcap); an existing file is replaced "
         "only if mesc wrote it",
     )
+    tu = command("tune", "search parameters over many random games (Optuna; docs/tuning.md)")
+    tu.add_argument("scenario", help="scenario TOML file with a [tune] table")
+    tu.add_argument("--out", required=True, help="study folder (study.db, results, report)")
+    tu.add_argument(
+        "--storage",
+        default=None,
+        help="Optuna storage of the study: an RDB URL (default sqlite:///OUT/study.db; "
+        "postgresql://...) or journal:FILE (Optuna's journal file); several processes may "
+        "share one",
+    )
+    tu.add_argument(
+        "--resume", action="store_true", help="continue the study in --out (its tune.json)"
+    )
+    tu.add_argument(
+        "--trials", type=_positive, default=None, help="trials of this run (default: tune.trials)"
+    )
+    tu.add_argument(
+        "--scheduler",
+        default=None,
+        help="Dask scheduler address, e.g. tcp://host:8786: each trial's games run on its "
+        "workers (the same games, the same trials)",
+    )
+    tu.add_argument("--quiet", action="store_true", help="no progress bar")
+    settings(tu)
     sw = command("sweep", "run many random games (Monte Carlo) into Parquet chunks")
     sw.add_argument(
         "scenario", help="scenario TOML file with a [random] section (and optionally [sweep])"
@@ -323,6 +347,49 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tune(args: argparse.Namespace) -> int:
+    from .sweep import parse_settings
+    from .tune import run_tune
+
+    bar = None
+
+    def progress(done: int, total: int, note: str) -> None:
+        nonlocal bar
+        if args.quiet:
+            return
+        if bar is None:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, unit="trial", desc="tune", dynamic_ncols=True)
+        bar.n = done
+        bar.set_postfix_str(note)
+        bar.refresh()
+
+    say = None if args.quiet else (lambda m: print(f"mesc: {m}", file=sys.stderr, flush=True))
+    try:
+        summary = run_tune(
+            args.scenario, args.out, storage=args.storage, resume=args.resume,
+            trials=args.trials, settings=parse_settings(args.set), progress=progress, say=say,
+            scheduler=args.scheduler,
+        )  # fmt: skip
+    finally:
+        if bar is not None:
+            bar.close()
+    best = summary["best"]
+    print(
+        f"wrote {args.out}/: {summary['trials']} trials; "
+        + (
+            "no feasible trial"
+            if not best or not best[0]["feasible"]
+            else f"best trial {best[0]['trial']} (best.toml)"
+            if summary["pareto_size"] is None
+            else f"{summary['pareto_size']} on the Pareto front ({len(best)} in pareto/)"
+        )
+        + ", report.md"
+    )
+    return 0
+
+
 def _validate(args: argparse.Namespace) -> int:
     from .runner import check_record_size, describe, load_with_settings
     from .scenario_file import dumps, shipped_name, written_kind
@@ -338,7 +405,12 @@ def _validate(args: argparse.Namespace) -> int:
 
         # a [sweep] table must name real parameters, its ranges draw valid values, and
         # --set must not set what it varies (an autopilot test is swept only if it asks)
-        if sc.kind != "autopilot" or "sweep" in tomllib.loads(read_text(args.scenario)):
+        doc = tomllib.loads(read_text(args.scenario))
+        if "tune" in doc:  # its study: the table, the ranges against the scenario
+            from .tune import load_tune_file
+
+            load_tune_file(args.scenario, settings)
+        elif sc.kind != "autopilot" or "sweep" in doc:
             load_sweep_file(args.scenario, count=1, settings=settings)
     if args.show:
         sys.stdout.write(dumps(sc))
@@ -511,6 +583,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         "validate": _validate,
         "replay": _replay,
         "export": _export,
+        "tune": _tune,
         "sweep": _sweep,
         "summarize": _summarize,
         "bench": _bench,

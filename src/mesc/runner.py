@@ -129,6 +129,10 @@ def run_to_folder(
     from ._output import provenance, write_bytes
 
     say = progress or (lambda msg: None)
+    if not isinstance(scenario, Scenario):
+        from .scenario_file import refuse_tune_table
+
+        refuse_tune_table(scenario, "mesc run")
     sc = load_with_settings(scenario, settings)
     protect = []
     if not isinstance(scenario, Scenario) and Path(scenario).exists():

@@ -42,6 +42,7 @@ _TOP = {
     "obstacles",
     "random",
     "sweep",
+    "tune",
     "allocation",
     "sensing",
     "actuation",
@@ -310,6 +311,8 @@ def parse_scenario(doc: dict, source: str = "<scenario>") -> Scenario:
         from .sweep import parse_sweep_table
 
         parse_sweep_table(doc["sweep"], source)
+    if "tune" in doc and not isinstance(doc["tune"], dict):  # read by `mesc tune`
+        raise ctx.fail("tune", f"must be a table (docs/tuning.md), got {doc['tune']!r}")
     name = ctx.text(doc.get("name", Path(source).stem), "name")
     kind = ctx.text(doc.get("kind", "game"), "kind")
     description = ctx.text(doc.get("description", ""), "description")
@@ -553,6 +556,25 @@ def _setting_path(key: str) -> list[str | int]:
     return parts
 
 
+def refuse_tune_table(path: str | Path, command: str) -> None:
+    """Refuse a scenario file with a ``[tune]`` table in ``command`` (``mesc run``,
+    ``mesc sweep``): it asks for a study, which ``mesc tune`` runs."""
+    import tomllib
+
+    p = Path(path)
+    if not p.is_file():
+        return
+    try:
+        doc = tomllib.loads(read_text(p))
+    except (tomllib.TOMLDecodeError, ScenarioError):
+        return  # the scenario's own reading says what is wrong
+    if "tune" in doc:
+        raise ScenarioError(
+            f"{path}: `tune`: the file asks for a study, which `mesc tune {path} --out DIR` "
+            f"runs; `{command}` runs a scenario without a [tune] table (a study's best.toml)"
+        )
+
+
 def with_settings(sc: Scenario, settings: dict[str, Any]) -> Scenario:
     """``sc`` with any of its fields changed, validated as a scenario file is.
 
@@ -563,8 +585,10 @@ def with_settings(sc: Scenario, settings: dict[str, Any]) -> Scenario:
     doc = to_document(sc)
     for key, value in settings.items():
         parts = _setting_path(key)
-        if parts[0] == "sweep":
-            raise ScenarioError(f"`--set {key}`: the [sweep] table is read from the file only")
+        if parts[0] in ("sweep", "tune"):
+            raise ScenarioError(
+                f"`--set {key}`: the [{parts[0]}] table is read from the file only"
+            )
         node: Any = doc
         for depth, part in enumerate(parts[:-1]):
             here = ".".join(str(p) for p in parts[: depth + 1])

@@ -675,28 +675,7 @@ def run_sweep(
     # worker processes register the Python-registered plug-ins by importing their modules;
     # one defined in __main__ cannot be, and is refused here rather than run as unknown
     mods = worker_modules(*sweep_plugins(spec)) if scheduler is not None or workers > 1 else []
-    client = None
-    if scheduler is not None:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise MescError(
-                "`--scheduler` needs the optional Dask extra: pip install 'mesc[dask]'"
-            ) from None
-        try:
-            # a bad address fails here (a Client that failed on it hangs 20 s when collected)
-            from distributed.comm import parse_address
-            from distributed.comm.registry import get_backend
-
-            get_backend(parse_address(scheduler)[0])
-        except (ValueError, TypeError) as exc:
-            raise MescError(f"`--scheduler`: not a Dask scheduler address: {exc}") from None
-        try:
-            client = Client(scheduler, timeout="10s", set_as_default=False)
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise MescError(
-                f"`--scheduler`: cannot reach the Dask scheduler at {scheduler!r} ({exc})"
-            ) from None
+    client = None if scheduler is None else dask_client(scheduler)
     created = ""
     try:
         created = _open_sweep(out, spec, manifest, resume)
@@ -759,6 +738,31 @@ def run_sweep(
         if client is not None:
             client.close()
     return out
+
+
+def dask_client(scheduler: str) -> Any:
+    """A client of the Dask scheduler at ``scheduler`` (``tcp://host:port``), not made the
+    process-wide default; an error naming the address when it is not one or is not there."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise MescError(
+            "`--scheduler` needs the optional Dask extra: pip install 'mesc[dask]'"
+        ) from None
+    try:
+        # a bad address fails here (a Client that failed on it hangs 20 s when collected)
+        from distributed.comm import parse_address
+        from distributed.comm.registry import get_backend
+
+        get_backend(parse_address(scheduler)[0])
+    except (ValueError, TypeError) as exc:
+        raise MescError(f"`--scheduler`: not a Dask scheduler address: {exc}") from None
+    try:
+        return Client(scheduler, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise MescError(
+            f"`--scheduler`: cannot reach the Dask scheduler at {scheduler!r} ({exc})"
+        ) from None
 
 
 def _remove_sweep_folder(out: Path, keep: bool) -> None:
@@ -940,8 +944,9 @@ def load_sweep_file(
     """
     import tomllib
 
-    from .scenario_file import load_scenario, read_text, with_settings
+    from .scenario_file import load_scenario, read_text, refuse_tune_table, with_settings
 
+    refuse_tune_table(path, "mesc sweep")
     sc = load_scenario(path)
     if settings:
         sc = with_settings(sc, settings)
