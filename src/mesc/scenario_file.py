@@ -586,9 +586,7 @@ def with_settings(sc: Scenario, settings: dict[str, Any]) -> Scenario:
     for key, value in settings.items():
         parts = _setting_path(key)
         if parts[0] in ("sweep", "tune"):
-            raise ScenarioError(
-                f"`--set {key}`: the [{parts[0]}] table is read from the file only"
-            )
+            raise ScenarioError(f"`--set {key}`: the [{parts[0]}] table is read from the file only")
         node: Any = doc
         for depth, part in enumerate(parts[:-1]):
             here = ".".join(str(p) for p in parts[: depth + 1])
