@@ -588,14 +588,21 @@ def _open(out: Path, manifest: dict, resume: bool) -> None:
     if resume:
         raise OutputError(f"`--resume`: {str(out)!r} does not exist, so there is nothing to resume")
     check_out(out)
+    from ._output import _mkdir_tmp
+
+    tmp = _mkdir_tmp(out)  # made whole beside it, then renamed: never half a folder
     try:
-        out.mkdir(parents=True)
-        (out / MARKER).write_text("This folder was written by mesc tune.\n")
-        write_atomic(
-            out / TUNE_JSON, (json_text({**manifest, "provenance": provenance()}) + "\n").encode()
-        )
-    except OSError as exc:
-        raise OutputError(f"`--out` {str(out)!r}: cannot create it ({exc.strerror})") from None
+        (tmp / MARKER).write_text("This folder was written by mesc tune.\n")
+        text = json_text({**manifest, "provenance": provenance()}) + "\n"
+        write_atomic(tmp / TUNE_JSON, text.encode())
+        tmp.rename(out)
+    except BaseException as exc:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise OutputError(f"`--out` {str(out)!r}: cannot create it ({exc.strerror})") from None
+        raise
 
 
 def run_tune(
