@@ -367,7 +367,12 @@ def _study(spec: TuneSpec, storage: str, name: str):
                 storage=storage, study_name=name, directions=directions, load_if_exists=True
             )
         except Exception as exc:  # sqlalchemy's IntegrityError/OperationalError of the race
-            if not type(exc).__module__.startswith("sqlalchemy") or attempt == 7:
+            name, text = type(exc).__name__, str(exc)
+            race = type(exc).__module__.startswith("sqlalchemy") and (
+                name == "IntegrityError"
+                or (name == "OperationalError" and ("already exists" in text or "locked" in text))
+            )
+            if not race or attempt == 7:
                 raise
             time.sleep(0.1 * 2**attempt)
     raise AssertionError("unreachable")
@@ -656,13 +661,27 @@ def open_storage(storage: str) -> Any:
     """The Optuna storage ``storage`` names: ``journal:PATH`` (Optuna's journal file, for
     processes on one machine or a shared file system) or an RDB URL (``sqlite:///...``,
     ``postgresql://...``)."""
+    import time
+
     import optuna
 
     if storage.startswith("journal:"):
         from optuna.storages.journal import JournalFileBackend
 
         return optuna.storages.JournalStorage(JournalFileBackend(storage[len("journal:") :]))
-    return optuna.storages.get_storage(storage)
+    for attempt in range(8):
+        try:
+            return optuna.storages.get_storage(storage)
+        except Exception as exc:  # processes opening a new database race to make its tables
+            name, text = type(exc).__name__, str(exc)
+            race = type(exc).__module__.startswith("sqlalchemy") and (
+                name == "IntegrityError"
+                or (name == "OperationalError" and ("already exists" in text or "locked" in text))
+            )
+            if not race or attempt == 7:
+                raise
+            time.sleep(0.1 * 2**attempt)
+    raise AssertionError("unreachable")
 
 
 def trials_table(study, spec: TuneSpec):
