@@ -352,7 +352,17 @@ def _sampler(spec: TuneSpec, number: int):
 # ---------------------------------------------------------------- the study
 
 
-def _study(spec: TuneSpec, storage: str, name: str):
+def _is_race(exc: BaseException) -> bool:
+    """Whether ``exc`` is what a process loses when processes create the tables of a new
+    study database at once (sqlalchemy: a duplicate row, a table that now exists, a lock)."""
+    name, text = type(exc).__name__, str(exc)
+    return type(exc).__module__.startswith("sqlalchemy") and (
+        name == "IntegrityError"
+        or (name == "OperationalError" and ("already exists" in text or "locked" in text))
+    )
+
+
+def _study(spec: TuneSpec, storage: Any, name: str):
     """The study ``name`` in ``storage``, created if it does not exist.  Processes that
     start together on a new storage race to create its tables: the loser retries."""
     import time
@@ -367,11 +377,7 @@ def _study(spec: TuneSpec, storage: str, name: str):
                 storage=storage, study_name=name, directions=directions, load_if_exists=True
             )
         except Exception as exc:  # sqlalchemy's IntegrityError/OperationalError of the race
-            name, text = type(exc).__name__, str(exc)
-            race = type(exc).__module__.startswith("sqlalchemy") and (
-                name == "IntegrityError"
-                or (name == "OperationalError" and ("already exists" in text or "locked" in text))
-            )
+            race = _is_race(exc)
             if not race or attempt == 7:
                 raise
             time.sleep(0.1 * 2**attempt)
@@ -673,11 +679,7 @@ def open_storage(storage: str) -> Any:
         try:
             return optuna.storages.get_storage(storage)
         except Exception as exc:  # processes opening a new database race to make its tables
-            name, text = type(exc).__name__, str(exc)
-            race = type(exc).__module__.startswith("sqlalchemy") and (
-                name == "IntegrityError"
-                or (name == "OperationalError" and ("already exists" in text or "locked" in text))
-            )
+            race = _is_race(exc)
             if not race or attempt == 7:
                 raise
             time.sleep(0.1 * 2**attempt)
