@@ -19,7 +19,7 @@ import secrets
 import shlex
 import shutil
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -75,6 +75,26 @@ def is_mesc_mcap(path: Path) -> bool:
     at += 4 + n
     m = int.from_bytes(head[at : at + 4], "little")
     return head[at + 4 : at + 4 + m].decode("utf-8", "replace").startswith(MCAP_LIBRARY)
+
+
+def check_file_out(
+    path: Path, kind: str, ours: Callable[[Path], bool], refusal: str,
+    source: Path | None = None, doing: str = "read",
+) -> None:  # fmt: skip
+    """Refuse an output file (``--out`` of ``mesc replay``, ``mesc export``) that is a
+    folder, the file being read (``source``), a symbolic link, or an existing file that
+    ``ours`` does not recognise as mesc's (a user's file is never replaced): ``kind``
+    names the file to write ("HTML", "MCAP"), ``refusal`` ends the last message, ``doing``
+    says what is done with ``source`` ("replayed")."""
+    shown = f"`--out` {str(path)!r}"
+    if path.is_dir():
+        raise OutputError(f"{shown} is a folder; name the {kind} file to write")
+    if source is not None and path.exists() and path.resolve() == source.resolve():
+        raise OutputError(f"{shown} is the trajectory being {doing}")
+    if path.is_symlink():
+        raise OutputError(f"{shown} is a symbolic link; name the file itself")
+    if path.exists() and not ours(path):
+        raise OutputError(f"{shown} exists and {refusal}")
 
 
 def foreign_files(folder: Path) -> list[str]:

@@ -228,16 +228,10 @@ def write_replay(source, path: str | Path | None = None, *, max_frames: int = MA
 def _check_html_out(path: Path, source: Path | None) -> None:
     """Refuse an output that is a folder, the trajectory read, or an existing file that
     ``mesc replay`` did not write (a user's file is never replaced)."""
-    if path.is_dir():
-        raise OutputError(f"`--out` {str(path)!r} is a folder; name the HTML file to write")
-    if source is not None and path.exists() and path.resolve() == source.resolve():
-        raise OutputError(f"`--out` {str(path)!r} is the trajectory being replayed")
-    if path.is_symlink():
-        raise OutputError(f"`--out` {str(path)!r} is a symbolic link; name the file itself")
-    if path.exists() and not is_replay(path):
-        raise OutputError(
-            f"`--out` {str(path)!r} exists and is not a replay mesc wrote; choose a new file"
-        )
+    from ._output import check_file_out
+
+    check_file_out(path, "HTML", is_replay, "is not a replay mesc wrote; choose a new file",
+                   source, "replayed")  # fmt: skip
 
 
 def _esc(s: str) -> str:

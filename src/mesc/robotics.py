@@ -437,18 +437,12 @@ def write_mcap(source, path: str | Path | None = None, *, block: int = 2000) -> 
     pathlib.Path
         The file written.
     """
-    from ._output import MCAP_NAME, is_mesc_mcap, write_streamed
+    from ._output import MCAP_NAME, check_file_out, is_mesc_mcap, write_streamed
     from .trajectory import trajectory_source
 
-    ds, out, _ = trajectory_source(source, MCAP_NAME, path)
-    if out.is_dir():
-        raise OutputError(f"`--out` {str(out)!r} is a folder; name the MCAP file to write")
-    if out.is_symlink():
-        raise OutputError(f"`--out` {str(out)!r} is a symbolic link; name the file itself")
-    if out.exists() and not is_mesc_mcap(out):
-        raise OutputError(
-            f"`--out` {str(out)!r} exists and mesc did not write it; name another file"
-        )
+    ds, out, read = trajectory_source(source, MCAP_NAME, path)
+    check_file_out(out, "MCAP", is_mesc_mcap, "mesc did not write it; name another file", read,
+                   "exported")  # fmt: skip
     try:
         write_streamed(out, lambda fh: _fill(ds, fh, block))
     except OSError as exc:
